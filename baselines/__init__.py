@@ -1,0 +1,1 @@
+"""planexec baselines (see DESIGN.md)."""

@@ -1,0 +1,176 @@
+"""Reading PDDL files into a compiled Task, with clear errors and an on-disk cache."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import re
+import warnings
+from pathlib import Path
+from typing import Iterable, Optional, Tuple, Union
+
+from ..errors import PDDLError, PDDLSyntaxError, PDDLUnknownSymbolError, PDDLUnsupportedError
+from .model import Task
+
+#: Bump when the compiled format changes: cached tasks of another version are recompiled.
+COMPILER_VERSION = "1"
+
+SUPPORTED_REQUIREMENTS = frozenset({
+    ":strips", ":typing", ":negative-preconditions", ":equality", ":durative-actions",
+    ":duration-inequalities", ":numeric-fluents", ":fluents", ":timed-initial-literals",
+    ":action-costs",
+})
+
+PathLike = Union[str, os.PathLike]
+
+
+def cache_dir() -> Path:
+    """Where compiled tasks are cached: ``$PLANEXEC_CACHE_DIR`` or ``~/.cache/planexec``."""
+    root = os.environ.get("PLANEXEC_CACHE_DIR") or os.path.join(
+        os.path.expanduser("~"), ".cache", "planexec")
+    return Path(root)
+
+
+def _read(path: PathLike) -> str:
+    try:
+        return Path(path).read_text()
+    except FileNotFoundError:
+        raise PDDLError("file not found", str(path)) from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise PDDLError(f"cannot read file: {e}", str(path)) from None
+
+
+def check_requirements(text: str, file: str) -> None:
+    """Rejects requirements that planexec does not compile, naming the line."""
+    match = re.search(r"\(\s*:requirements([^)]*)\)", text, re.IGNORECASE)
+    if not match:
+        return
+    for req in re.finditer(r"\S+", match.group(1)):
+        name = req.group(0).lower()
+        if name not in SUPPORTED_REQUIREMENTS:
+            line = text.count("\n", 0, match.start(1) + req.start()) + 1
+            raise PDDLUnsupportedError(
+                f"unsupported requirement {name} (supported: "
+                f"{' '.join(sorted(SUPPORTED_REQUIREMENTS))})", file, line)
+
+
+def _check_balanced(text: str, file: str) -> None:
+    depth, line, opened = 0, 1, []
+    in_comment = False
+    for ch in text:
+        if in_comment:
+            if ch == "\n":
+                in_comment = False
+                line += 1
+            continue
+        if ch == ";":
+            in_comment = True
+        elif ch == "\n":
+            line += 1
+        elif ch == "(":
+            opened.append(line)
+        elif ch == ")":
+            if not opened:
+                raise PDDLSyntaxError("unmatched ')'", file, line)
+            opened.pop()
+    if opened:
+        raise PDDLSyntaxError("unbalanced parentheses: '(' opened here is never closed",
+                              file, opened[0])
+
+
+_LINE_PATTERNS = (r"line:\s*(\d+)", r"line\s+(\d+)", r"line:(\d+)")
+
+
+def _translate(error: Exception, file: str) -> PDDLError:
+    """A unified-planning / pyparsing exception as a PDDLError naming the file and line."""
+    text = str(error).strip().replace("\n", " ")
+    line = getattr(error, "lineno", None)
+    if not isinstance(line, int):
+        line = None
+        for pattern in _LINE_PATTERNS:
+            m = re.search(pattern, text)
+            if m:
+                line = int(m.group(1))
+                break
+    msg = getattr(error, "msg", None) if type(error).__module__.startswith("pyparsing") else None
+    if msg:
+        return PDDLSyntaxError(f"syntax error: {msg}", file, line)
+    lowered = text.lower()
+    unknown = ("undefined", "not able to handle", "invalid expression", "not found", "unknown")
+    if any(u in lowered for u in unknown):
+        text = re.sub(r"\.?\s*(Error )?[Ff]rom line.*$", "", text)
+        text = re.sub(r"\s*found at line.*$", "", text)
+        return PDDLUnknownSymbolError(f"unknown symbol: {text}", file, line)
+    return PDDLError(text, file, line)
+
+
+def parse_up_problem(domain_file: PathLike, problem_file: PathLike):
+    """Parses the two files with unified-planning's PDDLReader; PDDLError on bad input."""
+    domain_file, problem_file = str(domain_file), str(problem_file)
+    domain_text, problem_text = _read(domain_file), _read(problem_file)
+    for text, file in ((domain_text, domain_file), (problem_text, problem_file)):
+        _check_balanced(text, file)
+    check_requirements(domain_text, domain_file)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        from unified_planning.io import PDDLReader
+
+        try:
+            PDDLReader().parse_problem(domain_file)
+        except Exception as e:  # the parser raises pyparsing, SyntaxError, UPException...
+            raise _translate(e, domain_file) from None
+        try:
+            problem = PDDLReader().parse_problem(domain_file, problem_file)
+        except Exception as e:
+            raise _translate(e, problem_file) from None
+    return problem, domain_text, problem_text
+
+
+def compile_files(domain_file: PathLike, problem_file: PathLike,
+                  dynamic: Iterable[str] = ()) -> Task:
+    """Parses and compiles without the cache."""
+    from .grounding import compile_problem
+
+    problem, domain_text, problem_text = parse_up_problem(domain_file, problem_file)
+    return compile_problem(problem, domain_file=str(domain_file), problem_file=str(problem_file),
+                           domain_pddl=domain_text, problem_pddl=problem_text, dynamic=dynamic)
+
+
+def _cache_key(domain_text: str, problem_text: str, dynamic: Tuple[str, ...]) -> str:
+    h = hashlib.sha256()
+    for part in (COMPILER_VERSION, domain_text, problem_text, ",".join(dynamic)):
+        h.update(part.encode())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def load_task(domain_file: PathLike, problem_file: PathLike, *, dynamic: Iterable[str] = (),
+              use_cache: bool = True, cache: Optional[Path] = None) -> Task:
+    """The compiled Task of a domain and problem file, compiled once and cached on disk.
+
+    The cache key is the content of both files (not their paths or times), the ``dynamic``
+    predicates and :data:`COMPILER_VERSION`. A corrupt or unreadable cache entry is
+    recompiled.
+    """
+    dynamic = tuple(sorted(d.lower() for d in dynamic))
+    if not use_cache:
+        return compile_files(domain_file, problem_file, dynamic)
+    domain_text, problem_text = _read(domain_file), _read(problem_file)
+    folder = (cache or cache_dir()) / "tasks"
+    path = folder / (_cache_key(domain_text, problem_text, dynamic) + ".pkl")
+    if path.exists():
+        try:
+            with open(path, "rb") as f:
+                task = pickle.load(f)
+            object.__setattr__(task, "source", (str(domain_file), str(problem_file)))
+            return task
+        except Exception:
+            pass  # recompiled below
+    task = compile_files(domain_file, problem_file, dynamic)
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    with open(tmp, "wb") as f:
+        pickle.dump(task, f, protocol=pickle.HIGHEST_PROTOCOL)
+    os.replace(tmp, path)
+    return task

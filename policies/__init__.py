@@ -1,0 +1,1 @@
+"""planexec policies (see DESIGN.md)."""

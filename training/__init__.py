@@ -1,0 +1,1 @@
+"""planexec training (see DESIGN.md)."""
