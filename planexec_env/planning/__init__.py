@@ -1,0 +1,70 @@
+"""Planner adapters (Kairos, LPG-td), plan I/O, epsilon separation, validation, plan cache.
+
+Typical use::
+
+    from planexec_env.task import load_task
+    from planexec_env.planning import plan_task
+
+    task = load_task(domain_file, problem_file)
+    result = plan_task(task, planner="kairos", time_limit=10)
+    if result.solved:
+        print(result.plan.to_text())
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Optional, Union
+
+from .cache import PlanCache, cache_key, default_cache
+from .kairos_planner import KairosPlanner
+from .lpg_planner import LPGPlanner
+from .plan import PlanStep, TimeTriggeredPlan
+from .result import PlannerResult, PlanStatus
+from .schedule import DEFAULT_EPSILON, separate
+
+PLANNERS = {"kairos": KairosPlanner, "lpg": LPGPlanner}
+DEFAULT_PLANNER = "kairos"
+
+
+def make_planner(name: str = DEFAULT_PLANNER, **settings):
+    """A planner by name (``kairos`` or ``lpg``) with its settings."""
+    try:
+        return PLANNERS[name](**settings)
+    except KeyError:
+        raise ValueError(f"unknown planner {name!r}; choose one of {sorted(PLANNERS)}") from None
+
+
+def plan_task(task, planner: Union[str, object] = DEFAULT_PLANNER, time_limit: float = 10.0,
+              *, cache: Optional[PlanCache] = None, use_cache: bool = True,
+              epsilon: float = DEFAULT_EPSILON) -> PlannerResult:
+    """Plans ``task`` under a hard time limit; the plan comes back epsilon-separated.
+
+    Results go through the plan cache keyed by (task hash, planner, settings). A plan whose
+    steps are not ground actions of the task, or whose happenings cannot be separated, is a
+    CRASH result with the reason, never an exception.
+    """
+    if isinstance(planner, str):
+        planner = make_planner(planner)
+    cache = cache if cache is not None else default_cache()
+    key = cache_key(task.content_hash, planner.name, {**planner.settings(), "epsilon": epsilon})
+    if use_cache:
+        hit = cache.get(key)
+        if hit is not None:
+            return replace(hit, time=0.0, cached=True)
+    result = planner.solve_pddl(task.domain_pddl, task.problem_pddl, time_limit, epsilon)
+    if result.solved:
+        try:
+            result = replace(result, plan=separate(task, result.plan, epsilon))
+        except (KeyError, ValueError) as e:
+            result = replace(result, status=PlanStatus.CRASH, plan=None,
+                             reason=f"{planner.name} returned a plan that does not fit the "
+                                    f"task: {e}")
+    if use_cache:
+        cache.put(key, result)
+    return result
+
+
+__all__ = ["DEFAULT_EPSILON", "DEFAULT_PLANNER", "KairosPlanner", "LPGPlanner", "PLANNERS",
+           "PlanCache", "PlanStatus", "PlanStep", "PlannerResult", "TimeTriggeredPlan",
+           "make_planner", "plan_task", "separate"]

@@ -1,0 +1,64 @@
+"""The typed outcome of a planner call."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Optional
+
+from .plan import TimeTriggeredPlan
+
+
+class PlanStatus(str, enum.Enum):
+    SOLVED = "solved"
+    UNSOLVABLE = "unsolvable"        # proved, or the planner's search space was exhausted
+    TIMEOUT = "timeout"              # no plan within the time limit ("no plan found")
+    CRASH = "crash"                  # the planner died or reported an internal error
+    UNSUPPORTED = "unsupported"      # the planner cannot read this task
+
+
+@dataclass(frozen=True)
+class PlannerResult:
+    """What a planner call returned.
+
+    Attributes:
+        status: see :class:`PlanStatus`.
+        plan: the plan when ``status`` is SOLVED, else None.
+        planner: planner name; settings: the settings it ran with.
+        time: wall-clock seconds of the call (0 when served from the cache).
+        reason: one line saying why there is no plan.
+        stderr: the planner's error output (tail), for crashes.
+        cached: whether the result came from the plan cache.
+    """
+
+    status: PlanStatus
+    plan: Optional[TimeTriggeredPlan]
+    planner: str
+    time: float = 0.0
+    reason: str = ""
+    stderr: str = ""
+    cached: bool = False
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def solved(self) -> bool:
+        return self.status is PlanStatus.SOLVED
+
+    def to_json(self) -> dict:
+        return {
+            "status": self.status.value, "planner": self.planner, "time": self.time,
+            "reason": self.reason, "stderr": self.stderr, "settings": self.settings,
+            "plan": None if self.plan is None else [
+                [s.start, s.action, list(s.args), s.duration] for s in self.plan.steps],
+        }
+
+    @classmethod
+    def from_json(cls, data: dict, cached: bool = False) -> "PlannerResult":
+        from .plan import PlanStep
+
+        plan = None
+        if data["plan"] is not None:
+            plan = TimeTriggeredPlan(tuple(PlanStep(t, a, tuple(args), d)
+                                           for t, a, args, d in data["plan"]))
+        return cls(PlanStatus(data["status"]), plan, data["planner"], data["time"],
+                   data["reason"], data["stderr"], cached, data.get("settings", {}))

@@ -1,0 +1,81 @@
+"""Plan validation with unified-planning's time-triggered plan validator (cold path)."""
+
+from __future__ import annotations
+
+import functools
+import warnings
+from dataclasses import dataclass
+from fractions import Fraction
+
+from ..task.model import Task
+from .plan import TimeTriggeredPlan
+
+
+@dataclass(frozen=True)
+class Validation:
+    valid: bool
+    reason: str = ""
+
+    def __bool__(self) -> bool:
+        return self.valid
+
+
+@functools.lru_cache(maxsize=32)
+def _up_problem(domain_text: str, problem_text: str):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        from unified_planning.io import PDDLReader
+
+        return PDDLReader().parse_problem_string(domain_text, problem_text)
+
+
+def _fraction(x: float) -> Fraction:
+    return Fraction(repr(round(float(x), 6)))
+
+
+def to_up_plan(problem, plan: TimeTriggeredPlan):
+    import unified_planning.plans as upp
+
+    em = problem.environment.expression_manager
+    timed = []
+    for step in plan.steps:
+        action = problem.action(step.action)
+        args = [em.ObjectExp(problem.object(a)) for a in step.args]
+        duration = None if step.duration is None else _fraction(step.duration)
+        timed.append((_fraction(step.start), upp.ActionInstance(action, args), duration))
+    return upp.TimeTriggeredPlan(timed, problem.environment)
+
+
+def validate(task: Task, plan: TimeTriggeredPlan) -> Validation:
+    """Whether ``plan`` solves ``task``, by unified-planning's TimeTriggeredPlanValidator."""
+    from unified_planning.engines.plan_validator import TimeTriggeredPlanValidator
+    from unified_planning.engines.results import ValidationResultStatus
+
+    from .schedule import ground_steps
+
+    try:
+        ground_steps(task, plan)
+    except KeyError as e:
+        return Validation(False, str(e).strip("'\""))
+    problem = _up_problem(task.domain_pddl, task.problem_pddl)
+    try:
+        up_plan = to_up_plan(problem, plan)
+    except Exception as e:  # an unknown action or object name
+        return Validation(False, f"plan does not fit the task: {e}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            # _validate skips the kind check, which refuses UNDEFINED_INITIAL_NUMERIC (the
+            # delivery domain leaves (distance ?w ?w) undefined). Steps over undefined values
+            # are rejected first by ground_steps: the Task pruned those groundings.
+            result = TimeTriggeredPlanValidator()._validate(problem, up_plan)
+        except Exception as e:  # e.g. conflicting effects at one instant
+            return Validation(False, f"{type(e).__name__}: {e}")
+    if result.status == ValidationResultStatus.VALID:
+        return Validation(True)
+    reasons = [m.message for m in result.log_messages or []]
+    text = result.reason.name.lower() if result.reason is not None else "invalid"
+    if getattr(result, "inapplicable_action", None) is not None:
+        text += f": {result.inapplicable_action}"
+    text = "; ".join([text] + reasons)
+    return Validation(False, text)
