@@ -1,0 +1,36 @@
+"""The shipped paper suite: 30 deadline-free tasks and 9 with deadlines (see make_suite)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import List, Optional
+
+from . import DOMAIN_FILE, SUITE_DIR
+
+
+@dataclass(frozen=True)
+class SuiteEntry:
+    name: str
+    problem_file: str
+    deadlines: bool
+    params: dict = field(default_factory=dict)
+    deadline: Optional[float] = None
+
+    @property
+    def orders(self) -> int:
+        return int(self.params["orders"])
+
+    def task(self):
+        from ...task import load_task
+
+        return load_task(DOMAIN_FILE, self.problem_file)
+
+
+def load_suite(name: str = "paper") -> List[SuiteEntry]:
+    """The entries of a suite, in manifest order."""
+    if name != "paper":
+        raise ValueError(f"unknown suite {name!r}; the shipped suite is 'paper'")
+    manifest = json.loads((SUITE_DIR / "manifest.json").read_text())
+    return [SuiteEntry(t["name"], str(SUITE_DIR / t["file"]), t["deadlines"], t["params"],
+                       t.get("deadline")) for t in manifest["tasks"]]
