@@ -14,6 +14,9 @@ from .plan import PlanStep, TimeTriggeredPlan, round_time
 from .result import PlannerResult, PlanStatus
 from .worker import shared_worker
 
+#: Kairos search presets tried in turn (see KairosPlanner).
+DEFAULT_SEARCH = ("lama-novelty", "goals", "ehc", "auto")
+
 #: Extra seconds the child gets beyond Kairos' own timeout before it is killed.
 GRACE_SECONDS = 2.0
 
@@ -27,17 +30,28 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
         problem = kairos.parse_problem(problem_text, domain, "problem.pddl")
     except kairos.PddlError as e:
         return {"status": "unsupported", "reason": str(e).splitlines()[0], "steps": None}
-    opts = kairos.SearchOptions()
-    for key, value in options.items():
-        if key == "engine":
-            value = kairos.Engine[str(value).upper()]
-        setattr(opts, key, value)
-    result = kairos.Planner().solve(problem, opts)
+    import time
+
+    presets = list(options.pop("search"))
+    deadline = time.monotonic() + options["timeout"]
+    for k, preset in enumerate(presets):
+        opts = kairos.SearchOptions()
+        for key, value in options.items():
+            if key == "engine":
+                value = kairos.Engine[str(value).upper()]
+            setattr(opts, key, value)
+        if preset != "auto":
+            opts.search = preset
+        remaining = max(0.01, deadline - time.monotonic())
+        opts.timeout = remaining / (len(presets) - k)  # an equal share of what is left
+        result = kairos.Planner().solve(problem, opts)
+        if result.plan is not None or result.status == kairos.Status.UNSOLVABLE:
+            break
     steps = None
     if result.plan is not None:
         steps = [(s.time, s.name, list(s.args), s.duration if result.plan.temporal else None)
                  for s in result.plan.steps]
-    return {"status": result.status.name, "stop": result.stop_reason.name,
+    return {"status": result.status.name, "stop": result.stop_reason.name, "search": preset,
             "reason": "; ".join(str(d) for d in result.diagnostics)[:500], "steps": steps}
 
 
@@ -59,7 +73,14 @@ _STATUS = {
 class KairosPlanner:
     """The Kairos temporal/numeric planner.
 
+    The default is a portfolio of Kairos' search presets tried in turn, each with an equal
+    share of the time left: measured on the paper suite (README), ``lama-novelty`` finds short
+    plans (at most 40 steps) in 0.1 s median but misses one deadline task within 10 s, which
+    ``goals`` solves; Kairos' ``auto`` preset returns plans of up to 994 steps (the battery
+    fluent defeats duplicate detection and the search wanders).
+
     Args:
+        search: one Kairos search preset, or a sequence of presets tried in turn.
         anytime: keep improving the plan until the time limit (default False: first plan).
         engine: Kairos engine ("auto", "m1", "m2", "m3").
         seed: Kairos' search seed.
@@ -68,20 +89,24 @@ class KairosPlanner:
 
     name = "kairos"
 
-    def __init__(self, anytime: bool = False, engine: str = "auto", seed: int = 0,
-                 threads: int = 1):
+    def __init__(self, search=DEFAULT_SEARCH, anytime: bool = False, engine: str = "auto",
+                 seed: int = 0, threads: int = 1):
+        self.search = (search,) if isinstance(search, str) else tuple(search)
+        if not self.search:
+            raise ValueError("search: give at least one Kairos search preset")
         self.anytime = bool(anytime)
         self.engine = engine
         self.seed = int(seed)
         self.threads = int(threads)
 
     def settings(self) -> Dict:
-        return {"anytime": self.anytime, "engine": self.engine, "seed": self.seed,
+        return {"search": list(self.search), "anytime": self.anytime, "engine": self.engine, "seed": self.seed,
                 "threads": self.threads}
 
     def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
                    epsilon: Optional[float] = None) -> PlannerResult:
-        options = dict(timeout=float(time_limit), anytime=self.anytime, engine=self.engine,
+        options = dict(search=self.search, timeout=float(time_limit), anytime=self.anytime,
+                       engine=self.engine,
                        seed=self.seed, threads=self.threads)
         if epsilon is not None:
             options["epsilon"] = float(epsilon)

@@ -23,32 +23,37 @@ def ground_steps(task: Task, plan: TimeTriggeredPlan) -> List[GroundAction]:
     return [task.action(s.action, s.args) for s in plan.steps]
 
 
-def _conditions(action: GroundAction, snap: SnapAction) -> Tuple[int, int, frozenset]:
-    from ..task.model import bitset
+class _Footprint:
+    """What one happening reads and writes, as bitsets and fluent sets."""
 
-    pos = snap.pre_pos_bits | bitset(action.inv_pos)
-    neg = snap.pre_neg_bits | bitset(action.inv_neg)
-    read = set(snap.fluents_read())
-    from ..task.expressions import fluents_of
+    __slots__ = ("pos", "neg", "read", "add", "delete", "written")
 
-    for cmp, left, right in action.inv_num:
-        read |= fluents_of(left) | fluents_of(right)
-    return pos, neg, frozenset(read)
+    def __init__(self, action: GroundAction, snap: SnapAction):
+        from ..task.expressions import fluents_of
+        from ..task.model import bitset
+
+        self.pos = snap.pre_pos_bits | bitset(action.inv_pos)
+        self.neg = snap.pre_neg_bits | bitset(action.inv_neg)
+        read = set(snap.fluents_read())
+        for _, left, right in action.inv_num:
+            read |= fluents_of(left) | fluents_of(right)
+        self.read = frozenset(read)
+        self.add, self.delete = snap.add_bits, snap.delete_bits
+        self.written = snap.fluents_written()
+
+    def interferes(self, other: "_Footprint") -> bool:
+        touched, touched_other = self.add | self.delete, other.add | other.delete
+        if touched & (other.pos | other.neg) or touched_other & (self.pos | self.neg):
+            return True
+        if self.add & other.delete or other.add & self.delete:
+            return True
+        return bool(self.written & (other.read | other.written) or other.written & self.read)
 
 
 def snaps_interfere(a: GroundAction, sa: SnapAction, b: GroundAction, sb: SnapAction) -> bool:
     """PDDL2.1 mutex of two happenings (Fox & Long 2003, Def. 12), counting over-all
     conditions as conditions of both the start and the end happening."""
-    pos_a, neg_a, read_a = _conditions(a, sa)
-    pos_b, neg_b, read_b = _conditions(b, sb)
-    touched_a = sa.add_bits | sa.delete_bits
-    touched_b = sb.add_bits | sb.delete_bits
-    if touched_a & (pos_b | neg_b) or touched_b & (pos_a | neg_a):
-        return True
-    if sa.add_bits & sb.delete_bits or sb.add_bits & sa.delete_bits:
-        return True
-    written_a, written_b = sa.fluents_written(), sb.fluents_written()
-    return bool(written_a & (read_b | written_b) or written_b & read_a)
+    return _Footprint(a, sa).interferes(_Footprint(b, sb))
 
 
 def separate(task: Task, plan: TimeTriggeredPlan, epsilon: float = DEFAULT_EPSILON,
@@ -58,14 +63,14 @@ def separate(task: Task, plan: TimeTriggeredPlan, epsilon: float = DEFAULT_EPSIL
     steps = list(plan.steps)
     events = []  # (time, kind order, step, offset, snap)
     for k, (step, action) in enumerate(zip(steps, actions)):
-        events.append((step.start, 1, k, 0.0, action.start))
+        events.append((step.start, 1, k, 0.0, _Footprint(action, action.start)))
         if action.end is not None:
-            events.append((step.end, 0, k, step.duration or 0.0, action.end))
+            events.append((step.end, 0, k, step.duration or 0.0, _Footprint(action, action.end)))
     events.sort(key=lambda e: (e[0], e[1], e[2]))
     constraints = []
     for i, (_, _, ki, oi, si) in enumerate(events):
         for _, _, kj, oj, sj in events[i + 1:]:
-            if ki != kj and snaps_interfere(actions[ki], si, actions[kj], sj):
+            if ki != kj and si.interferes(sj):
                 constraints.append((ki, oi, kj, oj))
     starts = [s.start for s in steps]
     tolerance = epsilon * 1e-6
