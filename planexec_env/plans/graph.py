@@ -1,0 +1,337 @@
+"""Plan graphs (paper 000, Definition 3 and Phase 1) and adaptable partially-ordered plans.
+
+A :class:`PlanGraph` has a node for the plan start (node 0) and for every snap action of a
+time-triggered plan (start and end of each durative action, one node per instantaneous
+action), and edges ``lb <= t(v) - t(u) <= ub`` labelled
+
+- ``causal``: from the latest earlier supporter of each condition of ``v`` (an add for a
+  positive condition, a delete for a negative one, the latest writer of each fluent a numeric
+  condition reads; the plan start when the initial state supports it). A start node's
+  conditions are its at-start and over-all conditions. A TIL that achieves a condition gives
+  an edge from the plan start with lower bound ``t_TIL + epsilon``.
+- ``interference``: PDDL2.1 mutex (Fox & Long 2003, Def. 12) between nodes of different
+  actions, in plan order: conflicting effects (one adds what the other deletes), or an effect
+  that conflicts with a condition of the other (deletes a positive condition, adds a negative
+  one), or a numeric effect on a fluent the other reads or assigns. Increase/decrease of the
+  same fluent commute and do not interfere. Over-all conditions count for both nodes of their
+  action ("an interfering over-all condition constrains both its nodes"). A TIL that threatens
+  a condition bounds the node from above: ``t(v) - t(start) <= t_TIL - epsilon`` (the
+  deadline), labelled interference; so do TILs against over-all conditions, on both nodes.
+- ``duration``: ``dur(a)`` between the start and end node of each durative action.
+
+Zero lower bounds of causal and interference edges become ``epsilon``; upper bounds are
+``inf``. The adaptable POP (:meth:`PlanGraph.adaptable`) is the same graph without causal edges.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from ..planning.plan import TimeTriggeredPlan
+from ..task.expressions import fluents_of
+from ..task.model import GroundAction, SnapAction, Task, bitset
+
+CAUSAL, INTERFERENCE, DURATION = "causal", "interference", "duration"
+LABELS = (CAUSAL, INTERFERENCE, DURATION)
+INF = float("inf")
+
+# node kinds
+PLAN_START, START, END, INSTANT = 0, 1, 2, 3
+KIND_NAMES = ("plan-start", "start", "end", "instant")
+
+
+@dataclass(frozen=True)
+class Edge:
+    """``lb <= t(target) - t(source) <= ub``."""
+
+    source: int
+    target: int
+    lb: float
+    ub: float
+    label: str
+
+
+@dataclass(frozen=True)
+class NodeConditions:
+    """What must hold when a node happens, and what it changes (bitsets over propositions)."""
+
+    pos: int
+    neg: int
+    num: Tuple
+    add: int
+    delete: int
+    reads: frozenset
+    assigns: frozenset
+    additive: frozenset
+
+
+def _node_conditions(action: GroundAction, snap: SnapAction, with_invariant: bool,
+                     exclude_own_adds: bool) -> NodeConditions:
+    pos, neg = snap.pre_pos_bits, snap.pre_neg_bits
+    num = tuple(snap.num_pre)
+    if with_invariant:
+        inv_pos, inv_neg = bitset(action.inv_pos), bitset(action.inv_neg)
+        if exclude_own_adds:  # an over-all condition the start itself achieves is not needed
+            inv_pos &= ~snap.add_bits
+            inv_neg &= ~snap.delete_bits
+        pos |= inv_pos
+        neg |= inv_neg
+        num += tuple(action.inv_num)
+    reads = set()
+    for _, left, right in num:
+        reads |= fluents_of(left) | fluents_of(right)
+    for eff in snap.num_eff:
+        reads |= fluents_of(eff.expr)
+    assigns = frozenset(e.fluent for e in snap.num_eff if e.kind == "assign")
+    additive = frozenset(e.fluent for e in snap.num_eff if e.kind != "assign")
+    return NodeConditions(pos, neg, num, snap.add_bits, snap.delete_bits, frozenset(reads),
+                          assigns, additive)
+
+
+@dataclass
+class PlanGraph:
+    """The plan as a temporal network of snap-action nodes (see the module docstring).
+
+    Attributes:
+        task: the compiled task.
+        plan: the (epsilon-separated) time-triggered plan it was built from.
+        epsilon: the separation used for zero lower bounds.
+        snaps: per node, its SnapAction (None for the plan start).
+        kinds: per node, PLAN_START / START / END / INSTANT.
+        actions: per node, the ground action index (-1 for the plan start).
+        steps: per node, the plan step index (-1 for the plan start).
+        times: per node, the time the plan gives it.
+        partner: per node, the other node of its durative action (-1 if none).
+        conditions: per node, the conditions used by the order extractor (a start node: at-start
+            and over-all; an end node: at-end; the plan start: none).
+        edges: the labelled edges.
+    """
+
+    task: Task
+    plan: TimeTriggeredPlan
+    epsilon: float
+    snaps: List[Optional[SnapAction]]
+    kinds: np.ndarray
+    actions: np.ndarray
+    steps: np.ndarray
+    times: np.ndarray
+    partner: np.ndarray
+    conditions: List[NodeConditions]
+    edges: List[Edge] = field(default_factory=list)
+
+    @property
+    def num_nodes(self) -> int:
+        return len(self.snaps)
+
+    def node_name(self, n: int) -> str:
+        if self.kinds[n] == PLAN_START:
+            return "plan-start"
+        return self.snaps[n].name
+
+    def edge_set(self, label: Optional[str] = None) -> set:
+        """``{(source, target, lb, ub, label)}``, optionally of one label."""
+        return {(e.source, e.target, e.lb, e.ub, e.label) for e in self.edges
+                if label is None or e.label == label}
+
+    def adaptable(self) -> "PlanGraph":
+        """The adaptable partially-ordered plan: the same nodes, causal edges removed."""
+        return PlanGraph(self.task, self.plan, self.epsilon, self.snaps, self.kinds,
+                         self.actions, self.steps, self.times, self.partner, self.conditions,
+                         [e for e in self.edges if e.label != CAUSAL])
+
+    def node_of(self, step: int, kind: str = "start") -> int:
+        """The node of plan step ``step`` (``kind``: "start" or "end"; an instant is "start")."""
+        want = {"start": (START, INSTANT), "end": (END,)}[kind]
+        for n in range(1, self.num_nodes):
+            if self.steps[n] == step and self.kinds[n] in want:
+                return n
+        raise KeyError(f"no {kind} node for step {step}")
+
+    def find(self, name: str) -> int:
+        """The node whose snap name is ``name``, e.g. ``(goto_waypoint r0 wp1 m0)@start``."""
+        for n in range(1, self.num_nodes):
+            if self.snaps[n].name == name:
+                return n
+        raise KeyError(f"no node named {name}")
+
+    # --- exports ------------------------------------------------------------------------------
+
+    def to_networkx(self):
+        """A networkx MultiDiGraph: node attrs name/kind/time, edge attrs lb/ub/label."""
+        import networkx as nx
+
+        g = nx.MultiDiGraph()
+        for n in range(self.num_nodes):
+            g.add_node(n, name=self.node_name(n), kind=KIND_NAMES[self.kinds[n]],
+                       time=float(self.times[n]))
+        for e in self.edges:
+            g.add_edge(e.source, e.target, lb=e.lb, ub=e.ub, label=e.label)
+        return g
+
+    def to_dot(self, title: str = "plan") -> str:
+        """Graphviz DOT with the paper's colours: causal green, duration red, interference blue."""
+        colours = {CAUSAL: "green", DURATION: "red", INTERFERENCE: "blue"}
+        lines = [f'digraph "{title}" {{', "  rankdir=LR;", "  node [shape=box];"]
+        for n in range(self.num_nodes):
+            label = self.node_name(n).replace('"', "'")
+            lines.append(f'  n{n} [label="{label}"];')
+        for e in self.edges:
+            ub = "inf" if e.ub == INF else f"{e.ub:g}"
+            lines.append(f'  n{e.source} -> n{e.target} [color={colours[e.label]}, '
+                         f'label="[{e.lb:g}, {ub}]"];')
+        lines.append("}")
+        return "\n".join(lines) + "\n"
+
+
+def build_plan_graph(task: Task, plan: TimeTriggeredPlan, epsilon: float = 0.001) -> PlanGraph:
+    """The PlanGraph of a time-triggered plan (see the module docstring)."""
+    snaps: List[Optional[SnapAction]] = [None]
+    kinds, actions, steps, times, partner = [PLAN_START], [-1], [-1], [0.0], [-1]
+    conds: List[NodeConditions] = [NodeConditions(0, 0, (), 0, 0, frozenset(), frozenset(),
+                                                  frozenset())]
+    invariant: List[Optional[NodeConditions]] = [None]
+    for k, step in enumerate(plan.steps):
+        action = task.action(step.action, step.args)
+        if action.durative:
+            s, e = len(snaps), len(snaps) + 1
+            for snap, kind, t, other in ((action.start, START, step.start, e),
+                                         (action.end, END, step.end, s)):
+                snaps.append(snap)
+                kinds.append(kind)
+                actions.append(action.index)
+                steps.append(k)
+                times.append(t)
+                partner.append(other)
+            conds.append(_node_conditions(action, action.start, True, True))
+            conds.append(_node_conditions(action, action.end, False, False))
+        else:
+            snaps.append(action.start)
+            kinds.append(INSTANT)
+            actions.append(action.index)
+            steps.append(k)
+            times.append(step.start)
+            partner.append(-1)
+            conds.append(_node_conditions(action, action.start, False, False))
+    graph = PlanGraph(task, plan, epsilon, snaps, np.array(kinds, dtype=np.int8),
+                      np.array(actions, dtype=np.int32), np.array(steps, dtype=np.int32),
+                      np.array(times, dtype=np.float64), np.array(partner, dtype=np.int32),
+                      conds)
+    graph.edges = _edges(task, graph, epsilon)
+    return graph
+
+
+def _interference_view(graph: PlanGraph, n: int) -> NodeConditions:
+    """Conditions for mutex tests: over-all conditions count for both nodes of an action."""
+    kind = graph.kinds[n]
+    if kind not in (START, END):
+        return graph.conditions[n]
+    action = graph.task.actions[graph.actions[n]]
+    snap = graph.snaps[n]
+    return _node_conditions(action, snap, True, False)
+
+
+def _interferes(a: NodeConditions, b: NodeConditions) -> bool:
+    if a.add & b.delete or b.add & a.delete:
+        return True
+    if a.delete & b.pos or b.delete & a.pos or a.add & b.neg or b.add & a.neg:
+        return True
+    written_a, written_b = a.assigns | a.additive, b.assigns | b.additive
+    if written_a & b.reads or written_b & a.reads:
+        return True
+    return bool(a.assigns & written_b or b.assigns & written_a)
+
+
+def _edges(task: Task, graph: PlanGraph, eps: float) -> List[Edge]:
+    edges: Dict[Tuple[int, int, str], Edge] = {}
+
+    def add(u, v, lb, ub, label):
+        key = (u, v, label)
+        old = edges.get(key)
+        if old is not None:
+            lb, ub = max(lb, old.lb), min(ub, old.ub)
+        edges[key] = Edge(u, v, lb, ub, label)
+
+    n_nodes = graph.num_nodes
+    order = sorted(range(1, n_nodes), key=lambda n: (graph.times[n], n))
+    init = task.init_bits()
+    tils_add = {}
+    tils_del = {}
+    for til in task.tils:
+        (tils_add if til.value else tils_del).setdefault(til.prop, []).append(til.time)
+
+    # duration edges
+    for n in range(1, n_nodes):
+        if graph.kinds[n] == START:
+            action = task.actions[graph.actions[n]]
+            lo, hi = action.duration_bounds(task.init_values)
+            add(n, int(graph.partner[n]), lo, hi, DURATION)
+
+    # causal edges: latest earlier supporter of each condition
+    for idx, v in enumerate(order):
+        c = graph.conditions[v]
+        earlier = order[:idx]
+        t_v = graph.times[v]
+        for p in _bits(c.pos | c.neg):
+            positive = bool(c.pos >> p & 1)
+            supporter = None
+            for u in reversed(earlier):
+                cu = graph.conditions[u]
+                if (cu.add if positive else cu.delete) >> p & 1:
+                    supporter = u
+                    break
+            if supporter is not None:
+                add(supporter, v, eps, INF, CAUSAL)
+                continue
+            # a TIL before t_v achieving it, else the initial state
+            til_times = [t for t in (tils_add if positive else tils_del).get(p, []) if t < t_v]
+            if til_times:
+                add(0, v, max(til_times) + eps, INF, CAUSAL)
+            elif bool(init >> p & 1) == positive:
+                add(0, v, eps, INF, CAUSAL)
+        for f in _condition_fluents(c):
+            supporter = None
+            for u in reversed(earlier):
+                cu = graph.conditions[u]
+                if f in cu.assigns or f in cu.additive:
+                    supporter = u
+                    break
+            add(supporter if supporter is not None else 0, v, eps, INF, CAUSAL)
+
+    # interference edges, in plan order
+    views = [None] + [_interference_view(graph, n) for n in range(1, n_nodes)]
+    for i, u in enumerate(order):
+        for v in order[i + 1:]:
+            if graph.actions[u] == graph.actions[v] and graph.steps[u] == graph.steps[v]:
+                continue
+            if _interferes(views[u], views[v]):
+                add(u, v, eps, INF, INTERFERENCE)
+
+    # TIL threats: a TIL that would falsify a node's condition after the node's time
+    for v in range(1, n_nodes):
+        view = views[v]
+        t_v = graph.times[v]
+        for p in _bits(view.pos | view.neg):
+            threats = tils_del if view.pos >> p & 1 else tils_add
+            later = [t for t in threats.get(p, []) if t >= t_v]
+            if later:
+                add(0, v, 0.0, min(later) - eps, INTERFERENCE)
+    return sorted(edges.values(), key=lambda e: (e.source, e.target, LABELS.index(e.label)))
+
+
+def _condition_fluents(c: NodeConditions) -> frozenset:
+    out = set()
+    for _, left, right in c.num:
+        out |= fluents_of(left) | fluents_of(right)
+    return frozenset(out)
+
+
+def _bits(x: int):
+    i = 0
+    while x:
+        if x & 1:
+            yield i
+        x >>= 1
+        i += 1

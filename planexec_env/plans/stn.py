@@ -1,0 +1,96 @@
+"""Simple temporal networks as dense all-pairs shortest-path matrices.
+
+A constraint ``lb <= t(v) - t(u) <= ub`` is two edges of the distance graph: ``u -> v`` with
+weight ``ub`` and ``v -> u`` with weight ``-lb``. The network is consistent iff the distance
+graph has no negative cycle (Dechter, Meiri & Pearl 1991). Node 0 is the reference (the plan
+start, at time 0): ``earliest(n) = -D[n, 0]``, ``latest(n) = D[0, n]``.
+
+:meth:`STN.add_constraint` updates the matrix in O(n^2) (numpy) instead of recomputing
+Floyd-Warshall, which is what fixing an executed node's actual time needs on every step.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable, Tuple
+
+import numpy as np
+
+INF = float("inf")
+
+
+def floyd_warshall(weights: np.ndarray) -> np.ndarray:
+    """All-pairs shortest paths of a dense weight matrix (``inf`` = no edge), O(n^3) numpy."""
+    d = np.array(weights, dtype=np.float64, copy=True)
+    np.fill_diagonal(d, np.minimum(np.diag(d), 0.0))
+    for k in range(d.shape[0]):
+        np.minimum(d, d[:, k, None] + d[None, k, :], out=d)
+    return d
+
+
+def weight_matrix(n: int, constraints: Iterable[Tuple[int, int, float, float]]) -> np.ndarray:
+    """The distance-graph weights of ``(u, v, lb, ub)`` constraints (parallel edges: minimum)."""
+    w = np.full((n, n), INF)
+    np.fill_diagonal(w, 0.0)
+    for u, v, lb, ub in constraints:
+        if ub < w[u, v]:
+            w[u, v] = ub
+        if -lb < w[v, u]:
+            w[v, u] = -lb
+    return w
+
+
+class STN:
+    """A simple temporal network kept as its shortest-path matrix.
+
+    Args:
+        n: number of nodes (node 0 is the time reference).
+        constraints: initial ``(u, v, lb, ub)`` constraints (one Floyd-Warshall).
+    """
+
+    def __init__(self, n: int, constraints: Iterable[Tuple[int, int, float, float]] = ()):
+        self.n = n
+        self.d = floyd_warshall(weight_matrix(n, constraints))
+        self.consistent = bool(np.all(np.diag(self.d) >= 0))
+
+    def copy(self) -> "STN":
+        other = STN.__new__(STN)
+        other.n, other.d, other.consistent = self.n, self.d.copy(), self.consistent
+        return other
+
+    def _add_edge(self, u: int, v: int, w: float) -> bool:
+        d = self.d
+        if w >= d[u, v]:
+            return self.consistent
+        if w + d[v, u] < 0:
+            self.consistent = False
+            return False
+        np.minimum(d, d[:, u, None] + w + d[None, v, :], out=d)
+        return self.consistent
+
+    def add_constraint(self, u: int, v: int, lb: float, ub: float) -> bool:
+        """Adds ``lb <= t(v) - t(u) <= ub``; returns whether the network is still consistent.
+
+        An inconsistent constraint leaves the matrix as it was and sets ``consistent`` False.
+        """
+        if not self.consistent:
+            return False
+        return self._add_edge(u, v, ub) and self._add_edge(v, u, -lb)
+
+    def fix(self, node: int, time: float) -> bool:
+        """Fixes ``t(node) = time`` (an executed node's actual time)."""
+        return self.add_constraint(0, node, time, time)
+
+    def would_be_consistent(self, node: int, time: float) -> bool:
+        """Whether ``t(node) = time`` keeps the network consistent (no change made)."""
+        return self.consistent and self.earliest(node) <= time + 1e-9 and \
+            time <= self.latest(node) + 1e-9
+
+    def earliest(self, node: int) -> float:
+        return -float(self.d[node, 0])
+
+    def latest(self, node: int) -> float:
+        return float(self.d[0, node])
+
+    def precedes(self, a: int, b: int) -> bool:
+        """Whether every solution has ``t(a) < t(b)``."""
+        return bool(self.d[b, a] < 0)
