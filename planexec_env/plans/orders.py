@@ -292,7 +292,7 @@ class OrderSearch:
         open_ = node.open & ~(skipped | (1 << a))
         props = (node.props & ~p.delete[a]) | p.add[a]
         rho = node.rho
-        if len(p.add_idx[a]) or len(p.del_idx[a]):
+        if len(p.add_idx[a]) or len(p.del_idx[a]) or a in self.psi:
             rho = rho.copy()
             rho[p.add_idx[a]] = 1.0
             rho[p.del_idx[a]] = 0.0
