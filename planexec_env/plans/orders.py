@@ -84,6 +84,9 @@ class OrderProblem:
     del_idx: List[np.ndarray] = field(init=False)
     out_edges: List[List[Tuple[int, float]]] = field(init=False)
     in_edges: List[List[Tuple[int, float]]] = field(init=False)
+    prop_watchers: Dict[int, int] = field(init=False)
+    fluent_watchers: Dict[int, int] = field(init=False)
+    writes: List[Tuple[int, ...]] = field(init=False)
 
     def __post_init__(self):
         n = len(self.kinds)
@@ -104,6 +107,19 @@ class OrderProblem:
             for b in np.flatnonzero(d[a] < 0):
                 if b != 0:
                     self.pred[a] |= 1 << int(b)
+        self.prop_watchers: Dict[int, int] = {}
+        for a in range(1, n):
+            for i in _bits_of(self.pos[a] | self.neg[a]):
+                self.prop_watchers[i] = self.prop_watchers.get(i, 0) | (1 << a)
+        self.fluent_watchers: Dict[int, int] = {}
+        self.writes: List[Tuple[int, ...]] = [()] * n
+        from ..task.expressions import fluents_of
+        for a in range(1, n):
+            for cmp, left, right in self.num_pre[a]:
+                for f in fluents_of(left) | fluents_of(right):
+                    self.fluent_watchers[f] = self.fluent_watchers.get(f, 0) | (1 << a)
+            if self.snaps is not None and self.snaps[a] is not None:
+                self.writes[a] = tuple(sorted(self.snaps[a].fluents_written()))
         w = self.weights
         self.out_edges = [[(int(m), float(w[a, m])) for m in np.flatnonzero(np.isfinite(w[a]))
                            if m != a] for a in range(n)]
@@ -185,13 +201,22 @@ class OrderSet:
 
 
 class _Node:
-    """A search node of ORDERNODES: F, O, S, Q and the incremental network over F."""
+    """A search node of ORDERNODES: F, O, S, Q and the incremental network over F.
 
-    __slots__ = ("seq", "open", "props", "rho", "values", "pending", "q", "d", "slots")
+    ``rho`` is a Python list (scalar access is faster than numpy's), with the bitsets of the
+    propositions whose belief is exactly 1 (``one``) and exactly 0 (``zero``).
+    """
 
-    def __init__(self, seq, open_, props, rho, values, pending, q, d, slots):
-        self.seq, self.open, self.props, self.rho, self.values = seq, open_, props, rho, values
-        self.pending, self.q, self.d, self.slots = pending, q, d, slots
+    __slots__ = ("seq", "open", "props", "rho", "one", "zero", "values", "pending", "q", "d",
+                 "slot", "valid", "recheck")
+
+    def __init__(self, seq, open_, props, rho, one, zero, values, pending, q, d, slot,
+                 valid=None, recheck=0):
+        self.seq, self.open, self.props, self.rho = seq, open_, props, rho
+        self.one, self.zero, self.values, self.pending = one, zero, values, pending
+        self.q, self.d, self.slot = q, d, slot
+        self.valid = valid      # the parent's VALIDNODES as {node: q}, None at the root
+        self.recheck = recheck  # nodes whose validity may differ from the parent's
 
 
 class OrderSearch:
@@ -223,8 +248,9 @@ class OrderSearch:
         ex_nodes = np.array(sorted(executed), dtype=np.int64)
         ex_times = np.array([executed[e] for e in ex_nodes])
         # unary bounds of every node from the executed nodes (the plan start included)
-        self.lb = np.maximum(state.now, np.max(ex_times[:, None] - w[:, ex_nodes].T, axis=0))
-        self.ub = np.min(ex_times[:, None] + w[ex_nodes, :], axis=0)
+        self.lb = np.maximum(state.now, np.max(ex_times[:, None] - w[:, ex_nodes].T,
+                                               axis=0)).tolist()
+        self.ub = np.min(ex_times[:, None] + w[ex_nodes, :], axis=0).tolist()
         pending = 0
         for e in executed:
             if problem.kinds[e] == START and problem.partner[e] not in executed:
@@ -235,13 +261,26 @@ class OrderSearch:
                 open_ |= 1 << a
         self.root_pending = pending
         self.root_open = open_
+        self.pos_list = [idx.tolist() for idx in problem.pos_idx]
+        self.neg_list = [idx.tolist() for idx in problem.neg_idx]
+        self.add_list = [idx.tolist() for idx in problem.add_idx]
+        self.del_list = [idx.tolist() for idx in problem.del_idx]
+        self.is_end = [k == END for k in problem.kinds]
 
     # --- Algorithm 1 pieces --------------------------------------------------------------
 
-    def root(self) -> Optional[_Node]:
+    def root(self) -> _Node:
         st = self.state
-        return _Node((), self.root_open, st.props, st.rho, st.values, self.root_pending, 1.0,
-                     np.zeros((1, 1)), ())
+        rho = [float(x) for x in st.rho]
+        one = zero = 0
+        for i, x in enumerate(rho):
+            if x == 1.0:
+                one |= 1 << i
+            elif x == 0.0:
+                zero |= 1 << i
+        slot = [-1] * self.p.num_nodes
+        return _Node((), self.root_open, st.props, rho, one, zero, st.values,
+                     self.root_pending, 1.0, [], slot)
 
     def goal(self, node: _Node) -> bool:
         p = self.p
@@ -252,26 +291,58 @@ class OrderSearch:
         return all(holds(c, node.values) for c in p.goal_num)
 
     def goal_probability(self, node: _Node) -> float:
-        p = self.p
-        pos = np.array(_bits_of(p.goal_pos), dtype=np.int64)
-        neg = np.array(_bits_of(p.goal_neg), dtype=np.int64)
-        return float(np.prod(node.rho[pos]) * np.prod(1.0 - node.rho[neg]))
+        q = 1.0
+        for i in _bits_of(self.p.goal_pos):
+            q *= node.rho[i]
+        for i in _bits_of(self.p.goal_neg):
+            q *= 1.0 - node.rho[i]
+        return q
 
     def valid_nodes(self, node: _Node) -> List[Tuple[float, int]]:
-        """VALIDNODES(O, S): ``[(q, a)]`` in increasing node order."""
+        """VALIDNODES(O, S): ``[(q, a)]`` in increasing node order.
+
+        Incremental: a child re-evaluates only the open nodes whose conditions mention a
+        proposition or fluent its last node changed (and the end node it made pending); the
+        rest keep the parent's answer.
+        """
+        if node.valid is None:
+            valid = self._evaluate(node, node.open)
+        else:
+            keep = node.open & ~node.recheck
+            valid = {a: q for a, q in node.valid.items() if keep >> a & 1}
+            valid.update(self._evaluate(node, node.recheck & node.open))
+        node.valid, node.recheck = valid, 0
+        return [(valid[a], a) for a in sorted(valid)]
+
+    def _evaluate(self, node: _Node, candidates: int) -> Dict[int, float]:
         p = self.p
-        out = []
-        rho = node.rho
-        for a in _bits_of(node.open):
-            kind = p.kinds[a]
-            if kind == END and not node.pending >> a & 1:
+        out = {}
+        rho, one, zero, pending = node.rho, node.one, node.zero, node.pending
+        pos, neg, num_pre, is_end = p.pos, p.neg, p.num_pre, self.is_end
+        threshold = self.threshold
+        x = candidates
+        while x:
+            low = x & -x
+            x ^= low
+            a = low.bit_length() - 1
+            if is_end[a] and not pending & low:
                 continue
-            q = float(np.prod(rho[p.pos_idx[a]]) * np.prod(1.0 - rho[p.neg_idx[a]]))
-            if q > self.threshold and p.num_pre[a]:
-                if not all(holds(c, node.values) for c in p.num_pre[a]):
-                    q = 0.0
-            if q > self.threshold:
-                out.append((q, a))
+            pa, na = pos[a], neg[a]
+            if pa & zero or na & one:
+                continue  # a factor is exactly 0
+            if pa & ~one or na & ~zero:
+                q = 1.0
+                for i in self.pos_list[a]:
+                    q *= rho[i]
+                for i in self.neg_list[a]:
+                    q *= 1.0 - rho[i]
+            else:
+                q = 1.0
+            if q > threshold and num_pre[a] and not all(holds(c, node.values)
+                                                        for c in num_pre[a]):
+                continue
+            if q > threshold:
+                out[a] = q
         return out
 
     def child(self, node: _Node, a: int, q: float) -> Optional[_Node]:
@@ -279,75 +350,125 @@ class OrderSearch:
         (lines 9-10) or the skipping rule rejects it."""
         p = self.p
         skipped = node.open & p.pred[a]
-        if skipped & node.pending:
-            return None  # would skip the end of an executing action
-        for b in _bits_of(skipped):
-            if p.kinds[b] == START:
-                skipped |= 1 << int(p.partner[b])
-        if skipped & node.pending:
-            return None
-        d, slots = self._append(node, a)
+        if skipped:
+            if skipped & node.pending:
+                return None  # would skip the end of an executing action
+            for b in _bits_of(skipped):
+                if p.kinds[b] == START:
+                    skipped |= 1 << int(p.partner[b])
+            if skipped & node.pending:
+                return None
+        d, slot = self._append(node, a)
         if d is None:
             return None
         open_ = node.open & ~(skipped | (1 << a))
-        props = (node.props & ~p.delete[a]) | p.add[a]
-        rho = node.rho
-        if len(p.add_idx[a]) or len(p.del_idx[a]) or a in self.psi:
-            rho = rho.copy()
-            rho[p.add_idx[a]] = 1.0
-            rho[p.del_idx[a]] = 0.0
+        props = (node.props & ~p.delete[a]) | p.add[a]  # delete before add, as PDDL2.1
+        rho, one, zero = node.rho, node.one, node.zero
+        effects = self.del_list[a] or self.add_list[a]
+        if effects or a in self.psi:
+            rho = list(rho)
+            for i in self.del_list[a]:
+                rho[i] = 0.0
+            for i in self.add_list[a]:
+                rho[i] = 1.0
+            zero = (zero | p.delete[a]) & ~p.add[a]
+            one = (one & ~p.delete[a]) | p.add[a]
             for prop, prob in self.psi.get(a, {}).items():
                 rho[prop] = prob
+                bit = 1 << prop
+                one = one | bit if prob == 1.0 else one & ~bit
+                zero = zero | bit if prob == 0.0 else zero & ~bit
         values = node.values
         if p.snaps is not None and p.snaps[a] is not None and p.snaps[a].num_eff:
             values = p.snaps[a].apply_values(values)
         pending = node.pending
+        recheck = 0
+        changed = p.add[a] | p.delete[a]
+        for prop in self.psi.get(a, {}):
+            changed |= 1 << prop
+        watchers = p.prop_watchers
+        for i in _bits_of(changed):
+            recheck |= watchers.get(i, 0)
+        for f in p.writes[a]:
+            recheck |= p.fluent_watchers.get(f, 0)
         if p.kinds[a] == START:
-            pending |= 1 << int(p.partner[a])
+            end = int(p.partner[a])
+            pending |= 1 << end
+            recheck |= 1 << end
         elif p.kinds[a] == END:
             pending &= ~(1 << a)
-        return _Node(node.seq + (a,), open_, props, rho, values, pending, node.q * q, d, slots)
+        if node.valid is None:
+            self.valid_nodes(node)
+        return _Node(node.seq + (a,), open_, props, rho, one, zero, values, pending,
+                     node.q * q, d, slot, node.valid, recheck)
 
     def _append(self, node: _Node, a: int):
-        """Adds ``a`` after F in the incremental network; (matrix, slots) or (None, None)."""
-        d, slots = node.d, node.slots
-        k = len(slots) + 1  # slot 0 is the plan start; slot i is F[i-1]
-        slot_of = {m: i + 1 for i, m in enumerate(slots)}
-        out = np.full(k, INF)  # shortest a -> slot
-        inn = np.full(k, INF)  # shortest slot -> a
-        w_out = [(0, -self.lb[a])]
-        w_in = [(0, self.ub[a])]
-        if slots:
-            w_out.append((k - 1, -self.order_epsilon))  # t(a) >= t(F_last) + order_epsilon
-        for m, w in self.p.out_edges[a]:
-            s = slot_of.get(m)
-            if s is not None:
-                w_out.append((s, w))
-        for m, w in self.p.in_edges[a]:
-            s = slot_of.get(m)
-            if s is not None:
-                w_in.append((s, w))
-        for s, w in w_out:
-            np.minimum(out, w + d[s], out=out)
-        for s, w in w_in:
-            np.minimum(inn, d[:, s] + w, out=inn)
-        if np.min(out + inn) < -1e-9:
+        """Appends ``a`` to F and re-establishes the earliest schedule of F.
+
+        Every constraint is a difference ``t(y) >= t(x) + c`` (an upper bound
+        ``t(v) - t(u) <= ub`` is ``t(u) >= t(v) - ub``); F is consistent iff the least
+        solution above the nodes' lower bounds exists and respects their upper bounds (from the
+        plan start and the executed nodes, whose times are fixed). The least solution is kept
+        per search node (``node.d``: times by slot) and repaired by label correction when a
+        node joins; a variable raised more often than there are variables means a positive
+        cycle (Bellman-Ford). Returns (times, slots) or (None, None).
+        """
+        times, slot = node.d, node.slot
+        p = self.p
+        k = len(times)  # slots 0..k-1 hold F in order
+        t_a = self.lb[a]
+        if k:
+            t_a = max(t_a, times[k - 1] + self.order_epsilon)
+        for m, w in p.out_edges[a]:  # t(m) - t(a) <= w  ->  t(a) >= t(m) - w
+            s = slot[m]
+            if s >= 0 and times[s] - w > t_a:
+                t_a = times[s] - w
+        if t_a > self.ub[a] + 1e-9:
             return None, None
-        new = np.empty((k + 1, k + 1))
-        new[:k, :k] = np.minimum(d, inn[:, None] + out[None, :])
-        new[k, :k] = out
-        new[:k, k] = inn
-        new[k, k] = 0.0
-        return new, slots + (a,)
+        times = times + [t_a]
+        slot = list(slot)
+        slot[a] = k
+        seq = node.seq + (a,)
+        work = [a]
+        raised = {}
+        while work:
+            x = work.pop()
+            t_x = times[slot[x]]
+            for y, w in p.in_edges[x]:  # t(x) - t(y) <= w  ->  t(y) >= t(x) - w
+                s = slot[y]
+                if s >= 0 and t_x - w > times[s] + 1e-12:
+                    if not self._raise(times, s, t_x - w, y, raised, k, work):
+                        return None, None
+            s_next = slot[x] + 1
+            if s_next <= k and t_x + self.order_epsilon > times[s_next] + 1e-12:
+                y = seq[s_next]
+                if not self._raise(times, s_next, t_x + self.order_epsilon, y, raised, k, work):
+                    return None, None
+        return times, slot
+
+    def _raise(self, times, s, value, y, raised, k, work) -> bool:
+        if value > self.ub[y] + 1e-9:
+            return False
+        count = raised.get(y, 0) + 1
+        if count > k + 1:
+            return False  # a positive cycle
+        raised[y] = count
+        times[s] = value
+        work.append(y)
+        return True
 
 
 def generate_plans(problem: OrderProblem, state: OrderState, *, cap: Optional[int] = None,
-                   threshold: float = 0.0, psi=None, goal_uses_rho: bool = False,
-                   order_epsilon: float = 0.0) -> OrderSet:
+                   max_seconds: Optional[float] = None, threshold: float = 0.0, psi=None,
+                   goal_uses_rho: bool = False, order_epsilon: float = 0.0) -> OrderSet:
     """Algorithm 1 (GENERATEPLANS): every valid total order from ``state`` with its Q.
 
-    ``cap`` stops the enumeration after that many orders (``complete`` is then False).
+    ``cap`` stops the enumeration after that many orders, ``max_seconds`` after that much
+    time; ``complete`` is then False.
     """
+    import time
+
+    stop_at = None if max_seconds is None else time.perf_counter() + max_seconds
     search = OrderSearch(problem, state, threshold, psi, goal_uses_rho, order_epsilon)
     orders: List[Order] = []
     expanded = 0
@@ -356,6 +477,9 @@ def generate_plans(problem: OrderProblem, state: OrderState, *, cap: Optional[in
     def order_nodes(node: _Node) -> bool:  # returns False to stop at the cap
         nonlocal expanded, complete
         expanded += 1
+        if stop_at is not None and expanded % 64 == 0 and time.perf_counter() > stop_at:
+            complete = False
+            return False
         if search.goal(node):
             q = node.q * (search.goal_probability(node) if goal_uses_rho else 1.0)
             if q > threshold or not goal_uses_rho:
