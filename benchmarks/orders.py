@@ -8,7 +8,7 @@ LPG-td (compact plans; the plan cache makes reruns cheap). For each: nodes, vali
 (Algorithm 1, stopped after ``--enum-seconds``: then a lower bound), the time to build the
 adaptable POP (PlanGraph + causal edges removed + compiled for extraction), the time to
 enumerate, and the time of the max-probability decision (best-first) from the initial state
-with exact beliefs and with noisy ones (every machine believed on with probability 0.3).
+with exact beliefs and with noisy ones (every machine believed on with probability 0.3; stopped after ``--enum-seconds``).
 Writes orders.csv and two PNG plots; prints a table by plan size.
 """
 
@@ -80,13 +80,15 @@ def main() -> None:
         noisy = OrderState(exact.props, rho, exact.values)
         enum, t_enum = timed(lambda: generate_plans(pop, exact, max_seconds=args.enum_seconds))
         best, t_best = timed(lambda: best_order(pop, exact), repeat=3)
-        best_noisy, t_noisy = timed(lambda: best_order(pop, noisy), repeat=3)
+        best_noisy, t_noisy = timed(lambda: best_order(pop, noisy,
+                                                       max_seconds=args.enum_seconds))
         rows.append(dict(problem=problem.name, nodes=pop.num_nodes, orders=enum.count,
                          complete=enum.complete, build_ms=t_build * 1e3,
                          enumerate_s=t_enum, decision_ms=t_best * 1e3,
                          decision_expanded=best.expanded, noisy_decision_ms=t_noisy * 1e3,
                          noisy_expanded=best_noisy.expanded,
-                         found=best.order is not None and best_noisy.order is not None))
+                         noisy_complete=best_noisy.complete,
+                         found=best.order is not None))
         print(f"{problem.name}: {pop.num_nodes:3d} nodes, {enum.count:7d} orders"
               f"{'' if enum.complete else '+'}, build {t_build * 1e3:6.1f} ms, decision "
               f"{t_best * 1e3:6.2f} ms, noisy {t_noisy * 1e3:6.2f} ms", flush=True)
@@ -103,7 +105,8 @@ def main() -> None:
           f"after {args.enum_seconds:g} s")
     print()
     print("| nodes | problems | valid orders median (complete) | build ms median | "
-          "enumerate s max | decision ms median / max | noisy decision ms median / max |")
+          "enumerate s max | decision ms median / max | noisy decision ms median / max "
+          "(finished) |")
     print("|---|---|---|---|---|---|---|")
     for lo, hi in ((1, 32), (33, 64), (65, 96), (97, 128)):
         b = [r for r in rows if lo <= r["nodes"] <= hi]
@@ -116,7 +119,8 @@ def main() -> None:
               f"{statistics.median(r['decision_ms'] for r in b):.2f} / "
               f"{max(r['decision_ms'] for r in b):.2f} | "
               f"{statistics.median(r['noisy_decision_ms'] for r in b):.2f} / "
-              f"{max(r['noisy_decision_ms'] for r in b):.2f} |")
+              f"{max(r['noisy_decision_ms'] for r in b):.2f} "
+              f"({sum(r['noisy_complete'] for r in b)}/{len(b)}) |")
     print(f"\nall problems: decision found an order in {sum(r['found'] for r in rows)}/"
           f"{len(rows)}; max nodes {max(r['nodes'] for r in rows)}")
 

@@ -509,8 +509,11 @@ def argmax_order(orders: Sequence[Order]) -> Optional[Order]:
 
 @dataclass
 class BestOrder:
+    """The max-probability order (None: no valid order, or the search was stopped)."""
+
     order: Optional[Order]
     expanded: int
+    complete: bool = True  # False when max_expansions / max_seconds stopped the search
 
     @property
     def first(self) -> Optional[int]:
@@ -519,14 +522,23 @@ class BestOrder:
 
 def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0.0, psi=None,
                goal_uses_rho: bool = False, order_epsilon: float = 0.0,
-               max_expansions: Optional[int] = None) -> BestOrder:
+               max_expansions: Optional[int] = None,
+               max_seconds: Optional[float] = None) -> BestOrder:
     """The valid order with maximum Q (and so the node to dispatch), by best-first search.
 
     Q only decreases along a path (each factor is at most 1), so expanding search nodes by
     decreasing Q, ties by lexicographically smaller F, pops the optimal goal first: the same
     order :func:`argmax_order` picks from the full enumeration. Children are evaluated when
     popped (their Q is known from the parent), so a queued node costs no network copy.
+
+    Cost: every partial order with Q above the optimum is expanded. With exact beliefs that is
+    one path (milliseconds at 128 nodes); each uncertain condition the goal cannot avoid
+    multiplies in the interleavings of the nodes before it (see the README's figures).
+    ``max_expansions``/``max_seconds`` stop the search: ``complete`` is then False.
     """
+    import time
+
+    stop_at = None if max_seconds is None else time.perf_counter() + max_seconds
     search = OrderSearch(problem, state, threshold, psi, goal_uses_rho, order_epsilon)
     root = search.root()
     heap = [(-1.0, (), root, -1, 1.0)]
@@ -546,8 +558,9 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
                     heapq.heappush(heap, (-final, seq, node, -2, final))
                     continue
             return BestOrder(Order(node.q, node.seq), expanded)
-        if max_expansions is not None and expanded >= max_expansions:
-            break
+        if (max_expansions is not None and expanded >= max_expansions) or (
+                stop_at is not None and expanded % 64 == 0 and time.perf_counter() > stop_at):
+            return BestOrder(None, expanded, complete=False)
         for q_child, b in search.valid_nodes(node):
             heapq.heappush(heap, (-(node.q * q_child), node.seq + (b,), node, b, q_child))
     return BestOrder(None, expanded)

@@ -323,7 +323,7 @@ def compile_problem(problem, *, domain_file: str = "", problem_file: str = "",
         actions=tuple(actions),
         metric=(metric[0], remap(metric[1])) if isinstance(metric, tuple) else metric,
         domain_pddl=domain_pddl, problem_pddl=problem_pddl,
-        source=(domain_file, problem_file))
+        static_facts=tuple(sorted(g.true_static)), source=(domain_file, problem_file))
 
 
 def _ground_schema(g: _Grounder, action, binding, durative: bool) -> Optional[_Partial]:

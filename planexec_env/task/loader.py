@@ -14,7 +14,7 @@ from ..errors import PDDLError, PDDLSyntaxError, PDDLUnknownSymbolError, PDDLUns
 from .model import Task
 
 #: Bump when the compiled format changes: cached tasks of another version are recompiled.
-COMPILER_VERSION = "1"
+COMPILER_VERSION = "2"
 
 SUPPORTED_REQUIREMENTS = frozenset({
     ":strips", ":typing", ":negative-preconditions", ":equality", ":durative-actions",

@@ -170,6 +170,7 @@ class Task:
         propositions: ground atoms as PDDL text, e.g. ``(robot_at r0 wp1)``; index = position.
         fluents: ground numeric fluents as PDDL text, e.g. ``(battery r0)``.
         static_fluents: the fluents no action changes (folded into expressions as constants).
+        static_facts: the true ground atoms of predicates no action or TIL changes (folded).
         init_props: bool array over propositions; init_values: float64 over fluents (NaN when
             undefined).
         goal_pos, goal_neg, goal_num: the goal as index arrays and numeric comparisons.
@@ -199,6 +200,7 @@ class Task:
     metric: object
     domain_pddl: str
     problem_pddl: str
+    static_facts: Tuple[str, ...] = ()
     source: Tuple[str, str] = ("", "")
     content_hash: str = field(init=False)
 
@@ -250,7 +252,7 @@ class Task:
             "actions": [[a.schema, list(a.args), a.durative, [snap(s) for s in a.snaps],
                          arr(a.inv_pos), arr(a.inv_neg), repr(a.inv_num), repr(a.duration),
                          repr(a.duration_exprs)] for a in self.actions],
-            "metric": repr(self.metric),
+            "metric": repr(self.metric), "static_facts": list(self.static_facts),
         }
 
     # --- queries ------------------------------------------------------------------------------

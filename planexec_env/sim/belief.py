@@ -1,0 +1,57 @@
+"""The agent's belief rho(p) per proposition, from observations (paper 000, Phase 2).
+
+Propositions without a sensing rule are observed all the time (rho is 0 or 1). A fact with a
+rule is observed while one of its witnesses holds (``machine_on ?m`` while a robot is at
+``?m``); between observations its belief ages from the last observed value towards the
+rule's prior: ``rho = prior + (last - prior) * 0.5 ** (elapsed / half_life)``. The agent's
+own action effects on a fact count as an observation of it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..task.model import Task
+from .ground import GroundModel
+
+
+class Belief:
+    """rho per proposition, updated from the ground truth through the sensing model."""
+
+    def __init__(self, task: Task, model: GroundModel, props: int, time: float = 0.0):
+        self.task, self.model = task, model
+        n = task.num_props
+        self.rho = np.array([(props >> i) & 1 for i in range(n)], dtype=np.float64)
+        self._last_value = self.rho.copy()
+        self._last_time = np.full(n, time)
+        self._unsensed = np.array([not (model.sensed_bits >> i & 1) for i in range(n)])
+        self.time = time
+
+    def observe(self, props: int, time: float, touched: int = 0) -> None:
+        """Updates rho at ``time`` from the true ``props``; ``touched`` are facts the agent's
+        own actions just changed (known)."""
+        truth = np.array([(props >> i) & 1 for i in range(self.task.num_props)],
+                         dtype=np.float64)
+        self.rho[self._unsensed] = truth[self._unsensed]
+        for s in self.model.sensing:
+            seen = bool(props & s.witnesses) or bool(touched >> s.prop & 1)
+            if seen:
+                self.rho[s.prop] = truth[s.prop]
+                self._last_value[s.prop] = truth[s.prop]
+                self._last_time[s.prop] = time
+            else:
+                elapsed = time - self._last_time[s.prop]
+                decay = 0.5 ** (elapsed / s.half_life)
+                self.rho[s.prop] = s.prior + (self._last_value[s.prop] - s.prior) * decay
+        self.time = time
+
+    def believed_props(self) -> int:
+        """The ``P`` part of the state: the propositions believed more likely true than not."""
+        bits = 0
+        for i in np.flatnonzero(self.rho >= 0.5):
+            bits |= 1 << int(i)
+        return bits
+
+    def joint(self, pos: np.ndarray, neg: np.ndarray) -> float:
+        """Joint belief of ``pos`` true and ``neg`` false: prod rho * prod (1 - rho)."""
+        return float(np.prod(self.rho[pos]) * np.prod(1.0 - self.rho[neg]))

@@ -1,0 +1,298 @@
+"""The Executor: World + Belief + the current plan graph, driven node by node.
+
+It is the engine under the environments (pddlgym-style: the transition logic lives here, the
+env classes only translate it into spaces and rewards). Times in the plan graph are relative
+to the plan's start (``offset``); the clock is absolute.
+
+Replanning triggers (paper 000, "Experiment Description"), reported in ``triggers``:
+
+- ``action_failed``: an action reported failure (drawn failure, false at-end condition, a
+  violated over-all condition, or conditions false in the ground truth at start);
+- ``precondition_false``: a node is due (its plan predecessors are done and its time has
+  come) but its conditions are believed false;
+- ``temporal_violation``: an executed time breaks the plan's temporal constraints (an action
+  ran long), or a pending node's latest time has passed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Set
+
+import numpy as np
+
+from ..planning.plan import TimeTriggeredPlan
+from ..plans.graph import END, INSTANT, PLAN_START, START, PlanGraph, build_plan_graph
+from ..plans.orders import OrderProblem, OrderState
+from ..plans.stn import STN
+from ..task.model import Task
+from .belief import Belief
+from .ground import GroundModel
+from .repair import RepairRequest, RepairResult
+from .world import World, WorldEvent
+
+PENDING, EXECUTING, DONE, FAILED = 0, 1, 2, 3
+STATUS_NAMES = ("pending", "executing", "done", "failed")
+TRIGGERS = ("action_failed", "precondition_false", "temporal_violation")
+TOLERANCE = 1e-6
+
+
+@dataclass
+class Metrics:
+    replans: int = 0
+    actions_executed: int = 0
+    failures: int = 0
+    repair_time: float = 0.0
+    goal_time: Optional[float] = None   # goal achievement time (GAT)
+    failure_reason: str = ""
+
+
+class Executor:
+    """Executes plans of ``task`` in a stochastic world.
+
+    Args:
+        task: the compiled task.
+        model: the stochastic model bound to the task.
+        rng: the random generator (the env's ``np_random``).
+        repairer: called by :meth:`repair`.
+        threshold: VALIDNODES/mask threshold on the joint belief of a node's conditions.
+        epsilon: separation of plan graph edges.
+    """
+
+    def __init__(self, task: Task, model: GroundModel, rng: np.random.Generator, repairer,
+                 threshold: float = 0.0, epsilon: float = 0.001):
+        self.task, self.model, self.rng = task, model, rng
+        self.repairer = repairer
+        self.threshold = threshold
+        self.epsilon = epsilon
+        self.metrics = Metrics()
+        self.world: Optional[World] = None
+
+    # --- episode --------------------------------------------------------------------------
+
+    def reset(self, plan: TimeTriggeredPlan) -> None:
+        self.world = World(self.task, self.model, self.rng)
+        self.belief = Belief(self.task, self.model, self.world.props)
+        self.metrics = Metrics()
+        self.triggers: Set[str] = set()
+        self.events: List[WorldEvent] = []
+        self.done = False
+        self._install(plan, 0.0)
+        self._after_events([])
+
+    @property
+    def now(self) -> float:
+        return self.world.time
+
+    def _install(self, plan: TimeTriggeredPlan, offset: float) -> None:
+        self.plan = plan
+        self.offset = offset
+        self.graph: PlanGraph = self._widen(build_plan_graph(self.task, plan, self.epsilon))
+        self.pop = self.graph.adaptable()
+        self.order_problem = OrderProblem.from_graph(self.pop)
+        n = self.graph.num_nodes
+        self.status = np.full(n, PENDING, dtype=np.int8)
+        self.status[0] = DONE
+        self.executed: Dict[int, float] = {0: 0.0}
+        after_start = [(0, node, 0.0, math.inf) for node in range(1, n)]
+        self.stn = STN(n, [(e.source, e.target, e.lb, e.ub) for e in self.pop.edges]
+                       + after_start)
+        # the plan with its causal links, for trigger (2): what the plan says is due now
+        self.plan_stn = STN(n, [(e.source, e.target, e.lb, e.ub) for e in self.graph.edges]
+                            + after_start)
+        if not self.stn.consistent:
+            raise ValueError("the plan's own temporal constraints are inconsistent")
+        self.preds = [0] * n       # adaptable-POP predecessors that must be done first
+        self.plan_preds = [0] * n  # the same in the plan with causal edges
+        for e in self.graph.edges:
+            if e.lb > 0 and e.source != 0:
+                self.plan_preds[e.target] |= 1 << e.source
+                if e.label != "causal":
+                    self.preds[e.target] |= 1 << e.source
+        self._done_bits = 1
+        self._active: Dict[int, int] = {}  # ground action -> its start node being executed
+        self.triggers = set()
+
+    def _widen(self, graph: PlanGraph) -> PlanGraph:
+        """Duration edges widened to the duration model's range: a sampled duration never
+        violates the plan by itself (a deadline or an interference still can)."""
+        from dataclasses import replace as dc_replace
+
+        from ..plans.graph import DURATION
+
+        edges = []
+        for e in graph.edges:
+            if e.label == DURATION:
+                spec = self.model.actions[int(graph.actions[e.source])].duration
+                e = dc_replace(e, lb=e.lb * spec.low, ub=e.ub * spec.high)
+            edges.append(e)
+        graph.edges = edges
+        return graph
+
+    # --- queries --------------------------------------------------------------------------
+
+    def relative_now(self) -> float:
+        return self.now - self.offset
+
+    def node_probability(self, node: int) -> float:
+        """Joint belief of a node's conditions (0 when a numeric condition is false)."""
+        p = self.order_problem
+        q = self.belief.joint(p.pos_idx[node], p.neg_idx[node])
+        from ..task.expressions import holds
+        if q > 0 and not all(holds(c, self.world.values) for c in p.num_pre[node]):
+            return 0.0
+        return q
+
+    def due(self, node: int) -> bool:
+        """Pending start/instant node whose predecessors are done."""
+        return self.status[node] == PENDING and self.graph.kinds[node] in (START, INSTANT) \
+            and (self.preds[node] & ~self._done_bits) == 0
+
+    def due_in_plan(self, node: int) -> bool:
+        """Pending start/instant node whose predecessors in the plan (causal links included)
+        are done: the node the plan says to execute next."""
+        return self.status[node] == PENDING and self.graph.kinds[node] in (START, INSTANT) \
+            and (self.plan_preds[node] & ~self._done_bits) == 0
+
+    def mask(self) -> np.ndarray:
+        """Which nodes may be dispatched now (bool over the graph's nodes)."""
+        n = self.graph.num_nodes
+        out = np.zeros(n, dtype=bool)
+        if self.done:
+            return out
+        now = self.relative_now()
+        running = self.world.running
+        for node in range(1, n):
+            if not self.due(node):
+                continue
+            if int(self.graph.actions[node]) in running:
+                continue
+            if not self.stn.would_be_consistent(node, now):
+                continue
+            if self.node_probability(node) > self.threshold:
+                out[node] = True
+        return out
+
+    def order_state(self) -> OrderState:
+        """The current state for the order extractor (paper 000, Phase 2)."""
+        return OrderState(self.belief.believed_props(), self.belief.rho.copy(),
+                          self.world.values.copy(), dict(self.executed), self.relative_now())
+
+    def running_nodes(self) -> List[int]:
+        return [n for n in range(1, self.graph.num_nodes) if self.status[n] == EXECUTING]
+
+    def next_decision_time(self) -> float:
+        """The next world event, or the earliest start of a due node after now."""
+        t = self.world.next_event_time()
+        now = self.relative_now()
+        for node in range(1, self.graph.num_nodes):
+            if self.due(node):
+                earliest = self.stn.earliest(node)
+                if earliest > now + TOLERANCE:
+                    t = min(t, earliest + self.offset)
+        return t
+
+    # --- actions --------------------------------------------------------------------------
+
+    def dispatch(self, node: int) -> List[WorldEvent]:
+        """Starts the action of ``node`` (must be allowed by :meth:`mask`)."""
+        action = int(self.graph.actions[node])
+        self.metrics.actions_executed += 1
+        events = self.world.start(action)
+        self._record_start(node)
+        self._after_events(events)
+        return events
+
+    def wait(self) -> List[WorldEvent]:
+        """Advances to the next world event or the next time a node becomes startable."""
+        t = self.next_decision_time()
+        if math.isinf(t):
+            return []
+        events = self.world.advance_to(t)
+        self._after_events(events)
+        return events
+
+    def repair(self) -> RepairResult:
+        """Calls the repairer from the current state and installs its plan."""
+        events = []
+        if getattr(self.repairer, "needs_idle", True):
+            while self.world.running:
+                events += self.world.step()
+        self._after_events(events)
+        if self.done:
+            return RepairResult(self.plan, "goal reached while waiting")
+        request = RepairRequest(
+            self.task, self.belief.believed_props(), self.world.values.copy(),
+            [(a, r.start_time) for a, r in self.world.running.items()], self.plan, self.now,
+            [(t.time, t.prop, t.value) for t in self.task.tils if t.time > self.now])
+        result = self.repairer.repair(request)
+        self.metrics.replans += 1
+        self.metrics.repair_time += result.compute_time
+        if result.ok:
+            self._install(result.plan, self.now)
+        return result
+
+    # --- bookkeeping ----------------------------------------------------------------------
+
+    def _record_start(self, node: int) -> None:
+        t = self.relative_now()
+        if self.graph.kinds[node] == START:
+            self.status[node] = EXECUTING
+            self._active[int(self.graph.actions[node])] = node
+        else:
+            self.status[node] = DONE
+            self._done_bits |= 1 << node
+        self._fix(node, t)
+
+    def _fix(self, node: int, t: float) -> None:
+        if not self.stn.fix(node, t):
+            self.triggers.add("temporal_violation")
+        self.executed[node] = t
+        self.plan_stn.fix(node, t)
+
+    def _after_events(self, events: List[WorldEvent]) -> None:
+        touched = 0
+        for ev in events:
+            self.events.append(ev)
+            action = self.task.actions[ev.action] if ev.action >= 0 else None
+            if ev.kind == "start":
+                touched |= action.start.add_bits | action.start.delete_bits
+            elif ev.kind == "end":
+                touched |= action.end.add_bits | action.end.delete_bits
+                start = self._active.pop(ev.action, None)
+                if start is not None:  # an action of the current plan
+                    end = int(self.graph.partner[start])
+                    self.status[start] = self.status[end] = DONE
+                    self._done_bits |= (1 << start) | (1 << end)
+                    self._fix(end, self.relative_now())
+            elif ev.kind == "failure":
+                self.metrics.failures += 1
+                self.triggers.add("action_failed")
+                start = self._active.pop(ev.action, None)
+                if start is None:  # an instantaneous action or a refused start
+                    nodes = [n for n, t in self.executed.items()
+                             if n and self.graph.actions[n] == ev.action and t == self.now -
+                             self.offset and self.status[n] in (DONE, EXECUTING)]
+                    start = nodes[-1] if nodes else None
+                if start is not None:
+                    self.status[start] = FAILED
+                    self._done_bits &= ~(1 << start)
+                    if self.graph.partner[start] >= 0:
+                        self.status[self.graph.partner[start]] = FAILED
+        self.belief.observe(self.world.props, self.now, touched)
+        now = self.relative_now()
+        for node in range(1, self.graph.num_nodes):
+            if self.status[node] == PENDING and self.stn.latest(node) < now - TOLERANCE:
+                self.triggers.add("temporal_violation")
+                break
+        for node in range(1, self.graph.num_nodes):
+            if self.due_in_plan(node) and self.plan_stn.consistent and \
+                    self.plan_stn.earliest(node) <= now + TOLERANCE and \
+                    self.node_probability(node) <= self.threshold:
+                self.triggers.add("precondition_false")
+                break
+        if self.world.goal_reached() and not self.world.running:
+            self.done = True
+            if self.metrics.goal_time is None:
+                self.metrics.goal_time = self.now

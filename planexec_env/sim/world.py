@@ -1,0 +1,224 @@
+"""The ground truth: state, clock, running actions and a discrete-event queue.
+
+Pure transition logic on the compiled Task (no unified-planning objects); all randomness
+from the ``rng`` it is given (the env's ``np_random``).
+
+Semantics:
+
+- Starting an action checks its at-start conditions, and its over-all conditions not achieved
+  by its own start effects, in the ground truth; if they do not hold the action fails at once
+  and has no effect. Otherwise the start effects apply, the actual duration is the nominal
+  duration times a sample of the action's duration model, and whether it will fail is drawn.
+- While it runs, its over-all conditions are checked after every change; a violation aborts
+  it (a failure, no end effects).
+- At its end, its at-end conditions are checked; the end effects apply unless it was drawn to
+  fail or they do not hold.
+- A failed or aborted action has no propositional effect: the facts its start changed are
+  restored (a robot whose move fails is still where it started); numeric effects already
+  spent (battery) stay spent.
+- TILs happen at their times (deadlines really remove destinations). Exogenous events are
+  competing exponential clocks, one per enabled ground event, resampled after every change
+  (exact, by memorylessness).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional
+
+import numpy as np
+
+from ..task.expressions import holds
+from ..task.model import Task, bitset
+from .ground import GroundModel
+
+
+@dataclass
+class Running:
+    action: int
+    start_time: float
+    end_time: float
+    will_fail: bool
+    undo_add: int = 0      # facts the start deleted (restored on failure)
+    undo_delete: int = 0   # facts the start added (removed on failure)
+
+
+@dataclass(frozen=True)
+class WorldEvent:
+    """Something that happened: kind is ``start``, ``end``, ``failure``, ``til`` or
+    ``exogenous``."""
+
+    time: float
+    kind: str
+    action: int = -1
+    prop: int = -1
+    value: bool = False
+    reason: str = ""
+
+
+class World:
+    """Ground truth of one episode.
+
+    Args:
+        task: the compiled task.
+        model: the ground stochastic model.
+        rng: a ``numpy.random.Generator``.
+    """
+
+    def __init__(self, task: Task, model: GroundModel, rng: np.random.Generator):
+        self.task, self.model, self.rng = task, model, rng
+        self.props = task.init_bits()
+        self.values = task.init_values.copy()
+        self.time = 0.0
+        self.running: Dict[int, Running] = {}
+        self._til = 0
+        self._inv = [(bitset(a.inv_pos), bitset(a.inv_neg)) for a in task.actions]
+        self._next_exogenous: Optional[tuple] = None
+        self._resample_exogenous()
+
+    # --- queries ------------------------------------------------------------------------------
+
+    def conditions_hold(self, snap, extra_pos: int = 0, extra_neg: int = 0, extra_num=()) -> bool:
+        pos = snap.pre_pos_bits | extra_pos
+        neg = snap.pre_neg_bits | extra_neg
+        return (self.props & pos) == pos and not self.props & neg and \
+            all(holds(c, self.values) for c in snap.num_pre) and \
+            all(holds(c, self.values) for c in extra_num)
+
+    def invariant_holds(self, a: int) -> bool:
+        pos, neg = self._inv[a]
+        return (self.props & pos) == pos and not self.props & neg and \
+            all(holds(c, self.values) for c in self.task.actions[a].inv_num)
+
+    def goal_reached(self) -> bool:
+        return self.task.goal_reached(self.props, self.values)
+
+    def next_event_time(self) -> float:
+        times = [r.end_time for r in self.running.values()]
+        if self._til < len(self.task.tils):
+            times.append(self.task.tils[self._til].time)
+        if self._next_exogenous is not None:
+            times.append(self._next_exogenous[0])
+        return min(times, default=math.inf)
+
+    # --- transitions --------------------------------------------------------------------------
+
+    def start(self, a: int) -> List[WorldEvent]:
+        """Starts ground action ``a`` now; the events it causes (its own failure included)."""
+        action = self.task.actions[a]
+        if a in self.running:
+            return [WorldEvent(self.time, "failure", a, reason="already executing")]
+        snap = action.start
+        inv_pos, inv_neg = self._inv[a]
+        if not self.conditions_hold(snap, inv_pos & ~snap.add_bits, inv_neg & ~snap.delete_bits,
+                                    action.inv_num if action.durative else ()):
+            return [WorldEvent(self.time, "failure", a, reason="conditions false at start")]
+        nominal = action.duration_bounds(self.values)[0] if action.durative else 0.0
+        undo_add = snap.delete_bits & self.props & ~snap.add_bits
+        undo_delete = snap.add_bits & ~self.props
+        self._apply(snap)
+        events = [WorldEvent(self.time, "start", a)]
+        if action.durative:
+            spec = self.model.actions[a]
+            duration = nominal * spec.duration.sample(self.rng)
+            will_fail = bool(self.rng.random() < spec.failure_probability)
+            self.running[a] = Running(a, self.time, self.time + duration, will_fail, undo_add,
+                                      undo_delete)
+        else:
+            if self.rng.random() < self.model.actions[a].failure_probability:
+                events.append(WorldEvent(self.time, "failure", a, reason="action failed"))
+        events += self._check_invariants()
+        self._resample_exogenous()
+        return events
+
+    def abort(self, a: int) -> List[WorldEvent]:
+        """Cancels a running action: no end effects, its start's facts restored."""
+        r = self.running.pop(a, None)
+        if r is None:
+            return []
+        self._undo(r)
+        return [WorldEvent(self.time, "failure", a, reason="interrupted")]
+
+    def _undo(self, r: Running) -> None:
+        self.props = (self.props & ~r.undo_delete) | r.undo_add
+
+    def step(self) -> List[WorldEvent]:
+        """Advances the clock to the next event and processes it (nothing when none)."""
+        t = self.next_event_time()
+        if math.isinf(t):
+            return []
+        self.time = t
+        events: List[WorldEvent] = []
+        ending = sorted((r for r in self.running.values() if r.end_time <= t),
+                        key=lambda r: (r.end_time, r.action))
+        if ending:
+            for r in ending:
+                events += self._end(r)
+        elif self._til < len(self.task.tils) and self.task.tils[self._til].time <= t:
+            while self._til < len(self.task.tils) and self.task.tils[self._til].time <= t:
+                til = self.task.tils[self._til]
+                self._til += 1
+                self._set(til.prop, til.value)
+                events.append(WorldEvent(t, "til", prop=til.prop, value=til.value))
+        elif self._next_exogenous is not None:
+            _, ev = self._next_exogenous
+            self._set(ev.prop, ev.value)
+            events.append(WorldEvent(t, "exogenous", prop=ev.prop, value=ev.value,
+                                     reason=ev.name))
+        events += self._check_invariants()
+        self._resample_exogenous()
+        return events
+
+    def advance_to(self, t: float) -> List[WorldEvent]:
+        """Processes every event up to time ``t`` and sets the clock to ``t``."""
+        events = []
+        while self.next_event_time() <= t:
+            events += self.step()
+        self.time = max(self.time, t)
+        return events
+
+    # --- internals ----------------------------------------------------------------------------
+
+    def _end(self, r: Running) -> List[WorldEvent]:
+        del self.running[r.action]
+        action = self.task.actions[r.action]
+        if r.will_fail:
+            self._undo(r)
+            return [WorldEvent(self.time, "failure", r.action, reason="action failed")]
+        if not self.conditions_hold(action.end):
+            self._undo(r)
+            return [WorldEvent(self.time, "failure", r.action, reason="conditions false at end")]
+        self._apply(action.end)
+        return [WorldEvent(self.time, "end", r.action)]
+
+    def _apply(self, snap) -> None:
+        self.props = snap.apply_props(self.props)
+        self.values = snap.apply_values(self.values)
+
+    def _set(self, prop: int, value: bool) -> None:
+        if value:
+            self.props |= 1 << prop
+        else:
+            self.props &= ~(1 << prop)
+
+    def _check_invariants(self) -> List[WorldEvent]:
+        broken = [a for a in sorted(self.running) if not self.invariant_holds(a)]
+        for a in broken:
+            self._undo(self.running.pop(a))
+        return [WorldEvent(self.time, "failure", a, reason="over-all condition violated")
+                for a in broken]
+
+    def _resample_exogenous(self) -> None:
+        enabled = [e for e in self.model.events if e.rate > 0 and e.enabled(self.props)]
+        total = sum(e.rate for e in enabled)
+        if total <= 0:
+            self._next_exogenous = None
+            return
+        wait = float(self.rng.exponential(1.0 / total))
+        pick = float(self.rng.random()) * total
+        for e in enabled:
+            pick -= e.rate
+            if pick <= 0:
+                break
+        self._next_exogenous = (self.time + wait, e)

@@ -1,0 +1,49 @@
+"""Writing a PDDL problem for a state of a compiled Task (the replanning problem)."""
+
+from __future__ import annotations
+
+from typing import Iterable, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .expressions import to_pddl
+from .model import Task
+
+
+def _fmt(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() else repr(float(x))
+
+
+def problem_text(task: Task, props: int, values: Sequence[float], *,
+                 tils: Iterable[Tuple[float, int, bool]] = (), name: Optional[str] = None,
+                 extra_init: Iterable[str] = ()) -> str:
+    """The task's problem with ``props``/``values`` as the initial state.
+
+    ``tils`` are ``(time, prop, value)`` relative to the new initial state (the caller drops
+    past ones and shifts the rest). The goal and the metric are the task's.
+    """
+    by_type = {}
+    for obj, typ in task.objects.items():
+        by_type.setdefault(typ, []).append(obj)
+    objects = "\n    ".join(f"{' '.join(objs)} - {typ}" for typ, objs in by_type.items())
+    init = list(task.static_facts)
+    init += [task.propositions[i] for i in range(task.num_props) if props >> i & 1]
+    init += [f"(= {f} {_fmt(v)})" for f, v in zip(task.static_fluents, task.static_values)
+             if not np.isnan(v)]
+    init += [f"(= {f} {_fmt(v)})" for f, v in zip(task.fluents, values) if not np.isnan(v)]
+    for t, p, value in tils:
+        atom = task.propositions[p]
+        init.append(f"(at {_fmt(t)} {atom if value else f'(not {atom})'})")
+    init += list(extra_init)
+    goals = [task.propositions[i] for i in task.goal_pos]
+    goals += [f"(not {task.propositions[i]})" for i in task.goal_neg]
+    goals += [to_pddl(c, task.fluents) for c in task.goal_num]
+    metric = ""
+    if task.metric == "makespan":
+        metric = "\n  (:metric minimize (total-time))"
+    elif isinstance(task.metric, tuple):
+        metric = f"\n  (:metric {task.metric[0]} {to_pddl(task.metric[1], task.fluents)})"
+    init_text = "\n    ".join(init)
+    return (f"(define (problem {name or task.name})\n  (:domain {task.domain_name})\n"
+            f"  (:objects\n    {objects})\n  (:init\n    {init_text})\n"
+            f"  (:goal (and {' '.join(goals)})){metric})\n")
