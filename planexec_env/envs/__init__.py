@@ -1,0 +1,62 @@
+"""Gymnasium environments; registration of the ``planexec/...`` ids happens here only."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+from .dispatch import DispatchEnv, RewardConfig
+
+
+def make_delivery_env(suite: Optional[str] = "paper", task: Optional[str] = None,
+                      generator: Optional[dict] = None, stochastic="default", **kwargs):
+    """The Robot Delivery env: the paper suite (all 39 tasks, or ``task=`` one of them), or
+    the generator with its parameters (``generator={"machines": 3, "locations": 5, ...}``)."""
+    from ..domains.delivery import DOMAIN_FILE, HERE, generate
+    from ..domains.delivery.suite import load_suite
+
+    if stochastic == "default":
+        stochastic = HERE / "stochastic.toml"
+    tasks = None
+    gen = None
+    if generator is not None:
+        import tempfile
+
+        folder = Path(tempfile.mkdtemp(prefix="planexec-generated-"))
+        params = dict(generator)
+
+        def gen(seed: int):
+            problem = generate(seed, **params)
+            path = folder / f"{problem.name}.pddl"
+            if not path.exists():
+                path.write_text(problem.to_pddl())
+            return problem.name, str(DOMAIN_FILE), str(path)
+    else:
+        entries = load_suite(suite)
+        if task is not None:
+            entries = [e for e in entries if e.name == task]
+            if not entries:
+                raise ValueError(f"no task {task!r} in suite {suite!r}")
+        tasks = [(e.name, str(DOMAIN_FILE), e.problem_file) for e in entries]
+    return DispatchEnv(tasks, generator=gen, stochastic=stochastic, **kwargs)
+
+
+def make_dispatch_env(domain: str, problem: str, stochastic: Optional[str] = None, **kwargs):
+    """Any PDDL2.1 domain and problem, with an optional stochastic model (TOML)."""
+    return DispatchEnv([(Path(problem).stem, str(domain), str(problem))],
+                       stochastic=stochastic, **kwargs)
+
+
+def register_envs() -> None:
+    from gymnasium.envs.registration import register, registry
+
+    if "planexec/Delivery-v0" not in registry:
+        register(id="planexec/Delivery-v0", entry_point="planexec_env.envs:make_delivery_env",
+                 disable_env_checker=True)
+    if "planexec/Dispatch-v0" not in registry:
+        register(id="planexec/Dispatch-v0", entry_point="planexec_env.envs:make_dispatch_env",
+                 disable_env_checker=True)
+
+
+__all__ = ["DispatchEnv", "RewardConfig", "make_delivery_env", "make_dispatch_env",
+           "register_envs"]

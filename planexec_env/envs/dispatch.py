@@ -1,0 +1,355 @@
+"""DispatchEnv: execute a temporal plan in a stochastic world, one plan node at a time."""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..planning import PlanCache, plan_task
+from ..plans.graph import END, START
+from ..sim import Executor, GroundModel, ReplanRepairer, StochasticModel
+from ..task import Task, load_task
+from .observation import ObservationLayout, build_observation
+
+
+@dataclass
+class RewardConfig:
+    """Reward terms (all configurable): ``goal`` per goal fact newly achieved, ``success``
+    on reaching the goal, ``time`` per time unit elapsed, ``replan`` per REPAIR, ``failure``
+    per action failure, ``invalid`` per invalid action, ``dead_end`` when the episode ends
+    without the goal."""
+
+    goal: float = 1.0
+    success: float = 10.0
+    time: float = 0.01
+    replan: float = 1.0
+    failure: float = 0.5
+    invalid: float = 0.1
+    dead_end: float = 10.0
+
+
+TaskSource = Tuple[str, str, str]  # (name, domain file, problem file)
+
+
+class SymbolicView:
+    """The symbolic state for scripted policies, as ``info["symbolic"]``.
+
+    Attributes: ``executor``, ``graph`` (the current PlanGraph), ``belief``, ``world``,
+    ``clock``, ``executing`` (running nodes), ``task``. Two views are equal when the
+    executions they show are (clock, node statuses, beliefs, true state), which keeps the
+    env's ``info`` comparable in determinism checks.
+    """
+
+    def __init__(self, executor: Executor):
+        self.executor = executor
+        self.graph = executor.graph
+        self.belief = executor.belief
+        self.world = executor.world
+        self.task = executor.task
+        self.clock = executor.now
+        self.executing = executor.running_nodes()
+        self._key = (self.clock, executor.offset, executor.status.tobytes(),
+                     executor.belief.rho.tobytes(), executor.world.props,
+                     executor.world.values.tobytes())
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, SymbolicView) and self._key == other._key
+
+    def __hash__(self) -> int:
+        return hash(self._key)
+
+
+class DispatchEnv(gym.Env):
+    """Dispatch the nodes of an adaptable partially-ordered plan in a stochastic world.
+
+    ## Description
+    On reset a task is drawn (with ``self.np_random``) from ``tasks`` or made by
+    ``generator``, planned with a real PDDL2.1 planner (Kairos by default, cached), and turned
+    into a plan graph (paper 000). Each step the agent dispatches one plan node, waits for the
+    world, or asks for a repair. The world (``planexec_env.sim``) has action failures,
+    noisy durations, exogenous events and TIL deadlines, from the domain's stochastic model.
+
+    ## Action Space
+    ``Discrete(max_nodes + 2)``: ``i < max_nodes`` dispatches plan node ``i`` (the start of a
+    durative action or an instantaneous action; ends happen in the world), ``max_nodes`` is
+    WAIT (advance to the next world event or the next time a node may start), ``max_nodes + 1``
+    is REPAIR (call the repairer from the current state: by default, let executing actions
+    finish and replan). :meth:`action_masks` (np.int8) marks the nodes of the adaptable POP
+    that may start now: pending, their interference and duration predecessors done,
+    temporally consistent if started now, their conditions' joint belief above ``threshold``,
+    and their action not already executing. WAIT and REPAIR are always valid. An invalid
+    action is a no-op with a penalty and ``info["invalid_action"] = True``.
+
+    ## Observation Space
+    A Dict of fixed-size float32 Boxes, padded to ``max_nodes``/``max_props``/...:
+
+    - ``nodes`` (max_nodes, F): per plan node: present; kind one-hot (start, end, instant);
+      status one-hot (pending, executing, done, failed); action schema one-hot; owner robot
+      one-hot (the action's first parameter, by object order); joint belief of its conditions
+      (pending starts only); earliest and latest start minus now, divided by ``time_scale``,
+      squashed by tanh; nominal duration / ``time_scale``; the action mask.
+    - ``beliefs`` (max_props,): rho(p) per proposition of the task (0 padding).
+    - ``fluents`` (max_fluents,): numeric fluent values / ``value_scale``, clipped to [-10, 10].
+    - ``clock`` (1,): time / ``time_scale``, clipped to 10.
+    - ``deadlines`` (max_deadlines,): time to each TIL / ``time_scale`` (-1 once passed or
+      padded).
+
+    ## Rewards
+    See :class:`RewardConfig`: + per goal fact achieved, + on success, - per time unit,
+    - per replan, - per action failure, - per invalid action, - at a dead end.
+
+    ## Episode End
+    ``terminated`` when the goal holds and no action is executing (success), or at a dead end:
+    the repairer finds no plan (planner timeout, unsolvable, crash: the reason is in
+    ``info["failure_reason"]``), or nothing can happen any more. ``truncated`` after
+    ``max_steps`` steps or when the clock passes ``time_limit``.
+
+    ## Info
+    ``symbolic`` (a :class:`SymbolicView`: plan graph, belief, world, clock, executing nodes,
+    task and the executor, for scripted policies), ``triggers`` (replanning triggers now active), ``invalid_action``,
+    ``replans``, ``actions_executed``, ``failures``, ``success``, ``gat`` (goal achievement
+    time), ``failure_reason``, ``repair_time``, ``task``.
+
+    ## Arguments
+    tasks: ``[(name, domain_file, problem_file)]`` to draw from; generator: ``seed -> (name,
+    domain_file, problem_file)`` instead; stochastic: the TOML model (None: deterministic);
+    planner, plan_time_limit: the initial planner; repairer: what REPAIR calls (default:
+    replan with the same planner); max_nodes, max_props, max_fluents, max_deadlines, robots:
+    observation sizes (default: from the tasks); threshold: the mask's belief threshold;
+    reward: a RewardConfig; max_steps, time_limit: truncation; render_mode: "ansi" or
+    "rgb_array".
+    """
+
+    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
+
+    def __init__(self, tasks: Optional[Sequence[TaskSource]] = None, *,
+                 generator: Optional[Callable[[int], TaskSource]] = None,
+                 stochastic: Optional[Union[str, Path, StochasticModel]] = None,
+                 planner: str = "kairos", plan_time_limit: float = 10.0, repairer=None,
+                 max_nodes: Optional[int] = None, max_props: Optional[int] = None,
+                 max_fluents: Optional[int] = None, max_deadlines: Optional[int] = None,
+                 robots: Optional[int] = None, threshold: float = 0.0,
+                 reward: Optional[RewardConfig] = None, max_steps: int = 2000,
+                 time_limit: float = 5000.0, render_mode: Optional[str] = None):
+        if not tasks and generator is None:
+            raise ValueError("give tasks=[(name, domain, problem), ...] or a generator")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
+        self.tasks = list(tasks or [])
+        self.generator = generator
+        self.planner = planner
+        self.plan_time_limit = plan_time_limit
+        self.plan_cache = PlanCache()
+        self.repairer = repairer if repairer is not None else ReplanRepairer(
+            planner, plan_time_limit, cache=self.plan_cache)
+        self.threshold = threshold
+        self.reward_config = reward or RewardConfig()
+        self.max_steps = max_steps
+        self.time_limit = time_limit
+        self.render_mode = render_mode
+        self._stochastic_source = stochastic
+        self._models: Dict[str, GroundModel] = {}
+        self._task_cache: Dict[Tuple[str, str], Task] = {}
+        samples = [self._load(d, p) for _, d, p in self.tasks]
+        if generator is not None:
+            samples.append(self._load(*generator(0)[1:]))
+        self._schemas = sorted({a.schema for t in samples for a in t.actions})
+        self._robot_type = "robot"
+        robots_seen = max((len(t.objects_of_type(self._robot_type)) for t in samples), default=0)
+        plan_nodes = 1 + 2 * max((len(self._initial_plan(t).steps) for t in samples), default=1)
+        self.layout = ObservationLayout(
+            max_nodes=max_nodes or max(64, 2 * plan_nodes),
+            max_props=max_props or max(t.num_props for t in samples),
+            max_fluents=max_fluents or max(1, max(t.num_fluents for t in samples)),
+            max_deadlines=max_deadlines or max(1, max(len(t.tils) for t in samples)),
+            schemas=self._schemas, robots=robots or max(1, robots_seen))
+        self.max_nodes = self.layout.max_nodes
+        self.WAIT = self.max_nodes
+        self.REPAIR = self.max_nodes + 1
+        self.action_space = spaces.Discrete(self.max_nodes + 2)
+        self.observation_space = self.layout.space()
+        self.executor: Optional[Executor] = None
+
+    # --- tasks ----------------------------------------------------------------------------
+
+    def _load(self, domain: str, problem: str) -> Task:
+        key = (str(domain), str(problem))
+        if key not in self._task_cache:
+            self._task_cache[key] = load_task(domain, problem)
+        return self._task_cache[key]
+
+    def _model(self, task: Task) -> GroundModel:
+        if task.content_hash not in self._models:
+            source = self._stochastic_source
+            if source is None:
+                model = StochasticModel.deterministic()
+            elif isinstance(source, StochasticModel):
+                model = source
+            else:
+                model = StochasticModel.load(source, sorted({a.schema for a in task.actions}))
+            self._models[task.content_hash] = GroundModel(task, model)
+        return self._models[task.content_hash]
+
+    def _initial_plan(self, task: Task):
+        result = plan_task(task, self.planner, self.plan_time_limit)  # the on-disk plan cache
+        if not result.solved:
+            raise RuntimeError(f"task {task.name}: the planner found no initial plan "
+                               f"({result.status.value}: {result.reason})")
+        return result.plan
+
+    # --- gymnasium API --------------------------------------------------------------------
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if "task" in options:
+            wanted = options["task"]
+            matches = [t for t in self.tasks if t[0] == wanted]
+            if not matches:
+                raise ValueError(f"unknown task {wanted!r}; known: "
+                                 f"{', '.join(t[0] for t in self.tasks) or '(generator only)'}")
+            source = matches[0]
+        elif self.tasks and (self.generator is None or not options.get("generate")):
+            source = self.tasks[int(self.np_random.integers(len(self.tasks)))]
+        else:
+            source = self.generator(int(self.np_random.integers(2 ** 31)))
+        self.task_name = source[0]
+        task = self._load(source[1], source[2])
+        self.task = task
+        plan = self._initial_plan(task)
+        self.executor = Executor(task, self._model(task), self.np_random, self.repairer,
+                                 threshold=self.threshold)
+        self.executor.reset(plan)
+        if self.executor.graph.num_nodes > self.max_nodes:
+            raise ValueError(f"task {self.task_name}: its plan has "
+                             f"{self.executor.graph.num_nodes} nodes, more than max_nodes="
+                             f"{self.max_nodes}; construct the env with a larger max_nodes")
+        self._owners_and_schemas()
+        self._steps = 0
+        self._goal_count = self._goals_achieved()
+        self._failures_seen = 0
+        self._failure_reason = ""
+        self._terminated = False
+        self._last_invalid = False
+        return self._observation(), self._info()
+
+    def step(self, action):
+        if self.executor is None:
+            raise RuntimeError("call reset() before step()")
+        ex = self.executor
+        cfg = self.reward_config
+        action = int(action)
+        before = ex.now
+        reward = 0.0
+        self._last_invalid = False
+        if self._terminated:
+            self._last_invalid = True
+            return self._observation(), 0.0, True, False, self._info()
+        mask = self.action_masks()
+        if action < 0 or action >= self.action_space.n or not mask[action]:
+            self._last_invalid = True
+            reward -= cfg.invalid
+        elif action == self.WAIT:
+            if math.isinf(ex.next_decision_time()):
+                self._failure_reason = "nothing left to wait for"
+                self._terminated = True
+            else:
+                ex.wait()
+        elif action == self.REPAIR:
+            result = ex.repair()
+            reward -= cfg.replan
+            if not result.ok and not ex.done:
+                self._failure_reason = f"repair failed: {result.reason}"
+                self._terminated = True
+            elif ex.graph.num_nodes > self.max_nodes:
+                self._failure_reason = (f"the repaired plan has {ex.graph.num_nodes} nodes, "
+                                        f"more than max_nodes={self.max_nodes}")
+                self._terminated = True
+            else:
+                self._owners_and_schemas()
+        else:
+            ex.dispatch(action)
+        self._steps += 1
+        reward -= cfg.time * (ex.now - before)
+        failures = ex.metrics.failures - self._failures_seen
+        self._failures_seen = ex.metrics.failures
+        reward -= cfg.failure * failures
+        goals = self._goals_achieved()
+        reward += cfg.goal * (goals - self._goal_count)
+        self._goal_count = goals
+        if ex.done:
+            self._terminated = True
+            reward += cfg.success
+        elif self._terminated:
+            reward -= cfg.dead_end
+            ex.metrics.failure_reason = self._failure_reason
+        truncated = not self._terminated and (self._steps >= self.max_steps
+                                              or ex.now >= self.time_limit)
+        if truncated:
+            ex.metrics.failure_reason = "time limit" if ex.now >= self.time_limit \
+                else "step limit"
+        return self._observation(), float(reward), self._terminated, truncated, self._info()
+
+    def action_masks(self) -> np.ndarray:
+        """np.int8 over the action space; WAIT and REPAIR are always 1."""
+        out = np.zeros(self.max_nodes + 2, dtype=np.int8)
+        if self.executor is not None and not self._terminated:
+            m = self.executor.mask()
+            k = min(len(m), self.max_nodes)
+            out[:k] = m[:k]
+        out[self.WAIT] = 1
+        out[self.REPAIR] = 1
+        return out
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() without render_mode; pass render_mode='ansi' or "
+                            "'rgb_array' to the constructor")
+            return None
+        from .render import render_ansi, render_rgb
+
+        if self.render_mode == "ansi":
+            return render_ansi(self)
+        return render_rgb(self)
+
+    def close(self):
+        self.executor = None
+
+    # --- helpers --------------------------------------------------------------------------
+
+    def _owners_and_schemas(self):
+        g = self.executor.graph
+        robots = self.task.objects_of_type(self._robot_type)
+        index = {r: i for i, r in enumerate(robots)}
+        self._owners, self._schema_ids = [-1], [-1]
+        for n in range(1, g.num_nodes):
+            action = self.task.actions[int(g.actions[n])]
+            self._owners.append(index.get(action.args[0], -1) if action.args else -1)
+            self._schema_ids.append(self._schemas.index(action.schema)
+                                    if action.schema in self._schemas else -1)
+
+    def _goals_achieved(self) -> int:
+        props = self.executor.world.props
+        return sum(1 for i in self.task.goal_pos if props >> int(i) & 1)
+
+    def _observation(self) -> dict:
+        mask = self.action_masks()[:self.max_nodes].astype(np.float32)
+        return build_observation(self.layout, self.executor, mask, self._owners,
+                                 self._schema_ids)
+
+    def _info(self) -> dict:
+        ex = self.executor
+        m = ex.metrics
+        return {"symbolic": SymbolicView(ex), "task": self.task_name, "triggers": sorted(ex.triggers),
+                "invalid_action": self._last_invalid, "replans": m.replans,
+                "actions_executed": m.actions_executed, "failures": m.failures,
+                "success": bool(ex.done), "gat": m.goal_time,
+                "failure_reason": m.failure_reason or self._failure_reason,
+                "repair_time": m.repair_time, "clock": ex.now}

@@ -1,0 +1,114 @@
+"""The Dict observation of the dispatch environments: fixed sizes, PDDL-derived, padded."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import List, Sequence
+
+import numpy as np
+from gymnasium import spaces
+
+from ..plans.graph import END, INSTANT, START
+from ..sim.executor import DONE, EXECUTING, FAILED, PENDING, Executor
+
+NODE_KINDS = (START, END, INSTANT)
+STATUSES = (PENDING, EXECUTING, DONE, FAILED)
+
+
+@dataclass(frozen=True)
+class ObservationLayout:
+    """Sizes shared by every task an env may load (so one policy serves them all).
+
+    Args:
+        max_nodes: plan nodes (the plan start included).
+        max_props: propositions; max_fluents: numeric fluents; max_deadlines: TILs.
+        schemas: the domain's action schemas (one-hot per node).
+        robots: max owners (first parameter of an action, one-hot per node).
+        time_scale: times are divided by this.
+        value_scale: numeric fluents are divided by this.
+    """
+
+    max_nodes: int
+    max_props: int
+    max_fluents: int
+    max_deadlines: int
+    schemas: Sequence[str]
+    robots: int
+    time_scale: float = 100.0
+    value_scale: float = 1000.0
+
+    @property
+    def node_features(self) -> int:
+        # present, kind (3), status (4), schema one-hot, owner one-hot, probability,
+        # earliest-start slack, latest-start slack, duration, mask
+        return 1 + 3 + 4 + len(self.schemas) + self.robots + 5
+
+    def space(self) -> spaces.Dict:
+        f32 = np.float32
+        return spaces.Dict({
+            "nodes": spaces.Box(-1.0, 1.0, (self.max_nodes, self.node_features), f32),
+            "beliefs": spaces.Box(0.0, 1.0, (self.max_props,), f32),
+            "fluents": spaces.Box(-10.0, 10.0, (self.max_fluents,), f32),
+            "clock": spaces.Box(0.0, 10.0, (1,), f32),
+            "deadlines": spaces.Box(-1.0, 10.0, (self.max_deadlines,), f32),
+        })
+
+
+def _squash(x: np.ndarray) -> np.ndarray:
+    """Time slacks into [-1, 1] (tanh), inf to +-1."""
+    return np.tanh(np.nan_to_num(x, posinf=50.0, neginf=-50.0))
+
+
+def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
+                      owners: List[int], schema_ids: List[int]) -> dict:
+    g = ex.graph
+    n = g.num_nodes
+    L = layout
+    feats = np.zeros((L.max_nodes, L.node_features), dtype=np.float32)
+    k = min(n, L.max_nodes)
+    idx = np.arange(k)
+    feats[idx, 0] = 1.0
+    kinds = g.kinds[:k]
+    for j, kind in enumerate(NODE_KINDS):
+        feats[idx, 1 + j] = kinds == kind
+    for j, status in enumerate(STATUSES):
+        feats[idx, 4 + j] = ex.status[:k] == status
+    base = 8
+    sch = np.asarray(schema_ids[:k])
+    valid = sch >= 0
+    feats[idx[valid], base + sch[valid]] = 1.0
+    base += len(L.schemas)
+    own = np.asarray(owners[:k])
+    valid = (own >= 0) & (own < L.robots)
+    feats[idx[valid], base + own[valid]] = 1.0
+    base += L.robots
+    now = ex.relative_now()
+    d = ex.stn.d
+    earliest = -d[:k, 0]
+    latest = d[0, :k]
+    prob = np.array([ex.node_probability(i) if ex.status[i] == PENDING and kinds[i] != END
+                     else 0.0 for i in range(k)], dtype=np.float32)
+    prob[0] = 0.0
+    feats[idx, base] = prob
+    feats[idx, base + 1] = _squash((earliest - now) / L.time_scale)
+    feats[idx, base + 2] = _squash((latest - now) / L.time_scale)
+    dur = np.zeros(k)
+    for i in range(1, k):
+        if kinds[i] == START:
+            a = ex.task.actions[int(g.actions[i])]
+            dur[i] = a.duration_bounds(ex.world.values)[0]
+    feats[idx, base + 3] = np.clip(dur / L.time_scale, 0, 1)
+    feats[idx, base + 4] = mask[:k]
+    beliefs = np.zeros(L.max_props, dtype=np.float32)
+    m = min(len(ex.belief.rho), L.max_props)
+    beliefs[:m] = ex.belief.rho[:m]
+    fluents = np.zeros(L.max_fluents, dtype=np.float32)
+    v = np.nan_to_num(ex.world.values / L.value_scale, nan=0.0)
+    m = min(len(v), L.max_fluents)
+    fluents[:m] = np.clip(v[:m], -10, 10)
+    clock = np.array([min(ex.now / L.time_scale, 10.0)], dtype=np.float32)
+    deadlines = np.full(L.max_deadlines, -1.0, dtype=np.float32)
+    for j, til in enumerate(ex.task.tils[:L.max_deadlines]):
+        deadlines[j] = np.clip((til.time - ex.now) / L.time_scale, -1.0, 10.0)
+    return {"nodes": feats, "beliefs": beliefs, "fluents": fluents, "clock": clock,
+            "deadlines": deadlines}
