@@ -60,7 +60,8 @@ def test_nodes(graph):
 def test_figure_2_causal(graph):
     causal = edges(graph, CAUSAL)
     assert set(causal) == CAUSAL_EDGES
-    assert all(bounds == (EPS, INF) for bounds in causal.values())  # 0 < ... < inf -> eps
+    for (source, _), bounds in causal.items():  # 0 < ... < inf -> eps, but the initial
+        assert bounds == ((0.0, INF) if source == "0" else (EPS, INF))  # state holds at 0
 
 
 def test_figure_2_interference(graph):

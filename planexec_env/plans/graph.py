@@ -20,7 +20,8 @@ action), and edges ``lb <= t(v) - t(u) <= ub`` labelled
 - ``duration``: ``dur(a)`` between the start and end node of each durative action.
 
 Zero lower bounds of causal and interference edges become ``epsilon``; upper bounds are
-``inf``. The adaptable POP (:meth:`PlanGraph.adaptable`) is the same graph without causal edges.
+``inf``. Support by the initial state is the exception: it holds from time 0, so its edge from
+the plan start is ``[0, inf]`` (planners start actions at 0.000). The adaptable POP (:meth:`PlanGraph.adaptable`) is the same graph without causal edges.
 """
 
 from __future__ import annotations
@@ -290,7 +291,7 @@ def _edges(task: Task, graph: PlanGraph, eps: float) -> List[Edge]:
             if til_times:
                 add(0, v, max(til_times) + eps, INF, CAUSAL)
             elif bool(init >> p & 1) == positive:
-                add(0, v, eps, INF, CAUSAL)
+                add(0, v, 0.0, INF, CAUSAL)  # the initial state holds from time 0
         for f in _condition_fluents(c):
             supporter = None
             for u in reversed(earlier):
@@ -298,7 +299,10 @@ def _edges(task: Task, graph: PlanGraph, eps: float) -> List[Edge]:
                 if f in cu.assigns or f in cu.additive:
                     supporter = u
                     break
-            add(supporter if supporter is not None else 0, v, eps, INF, CAUSAL)
+            if supporter is None:
+                add(0, v, 0.0, INF, CAUSAL)
+            else:
+                add(supporter, v, eps, INF, CAUSAL)
 
     # interference edges, in plan order
     views = [None] + [_interference_view(graph, n) for n in range(1, n_nodes)]

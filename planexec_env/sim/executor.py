@@ -249,7 +249,8 @@ class Executor:
         if not self.stn.fix(node, t):
             self.triggers.add("temporal_violation")
         self.executed[node] = t
-        self.plan_stn.fix(node, t)
+        if self.plan_stn.would_be_consistent(node, t):  # the plan's own view, for trigger 2
+            self.plan_stn.fix(node, t)
 
     def _after_events(self, events: List[WorldEvent]) -> None:
         touched = 0

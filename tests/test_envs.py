@@ -1,0 +1,213 @@
+"""DispatchEnv: API checkers on every registered id, the running example end to end, the
+replanning triggers, a planner timeout during REPAIR, determinism and observation sanity."""
+
+import time
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import planexec_env  # noqa: F401  (registers the ids)
+from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE
+from planexec_env.envs import make_dispatch_env
+from planexec_env.sim import StochasticModel
+from planexec_env.sim.model import ActionModel, DurationModel, EventModel, parse_literal
+
+
+@pytest.fixture(scope="module")
+def delivery_env():
+    env = gym.make("planexec/Delivery-v0")
+    yield env
+    env.close()
+
+
+def running_env(model=None, **kwargs):
+    return make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), stochastic=model,
+                             **kwargs)
+
+
+def first_valid_policy(env):
+    m = env.action_masks()
+    nodes = np.flatnonzero(m[:env.WAIT])
+    return int(nodes[0]) if len(nodes) else env.WAIT
+
+
+def test_gymnasium_check_env_delivery(delivery_env):
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(delivery_env.unwrapped, skip_render_check=True)
+
+
+def test_sb3_check_env_delivery(delivery_env):
+    from stable_baselines3.common.env_checker import check_env
+
+    check_env(delivery_env.unwrapped)
+
+
+def test_check_env_dispatch():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    env = gym.make("planexec/Dispatch-v0", domain=str(DOMAIN_FILE),
+                   problem=str(RUNNING_EXAMPLE), render_mode="ansi")
+    check_env(env.unwrapped)
+    sb3_check(env.unwrapped)
+
+
+def test_running_example_without_noise_follows_the_plan():
+    env = running_env()
+    obs, info = env.reset(seed=0)
+    plan = env.executor.plan
+    done = False
+    while not done:
+        obs, reward, terminated, truncated, info = env.step(first_valid_policy(env))
+        done = terminated or truncated
+    assert info["success"] and terminated and not truncated
+    assert info["replans"] == 0 and info["failures"] == 0
+    assert info["actions_executed"] == len(plan)
+    # nominal durations; dispatching as soon as the adaptable POP allows saves only the
+    # epsilons the plan put between causally linked happenings
+    assert plan.makespan - 0.001 * len(plan) <= info["gat"] <= plan.makespan + 1e-9
+
+
+def machine_turns_on_model():
+    event = EventModel("on", parse_literal("(machine_on ?m)"), rate=50.0)
+    return StochasticModel(events=[event], source="test")
+
+
+def test_machine_switched_on_by_an_event_allows_load_before_switch_on():
+    env = running_env(machine_turns_on_model())
+    env.reset(seed=0)
+    ex = env.executor
+    switch = [n for n in range(1, ex.graph.num_nodes)
+              if ex.graph.node_name(n).startswith("(switch_machine_on")][0]
+    load = [n for n in range(1, ex.graph.num_nodes)
+            if ex.graph.node_name(n).startswith("(wait_load_at_machine")][0]
+    seen = False
+    for _ in range(200):
+        m = env.action_masks()
+        if m[load] and ex.status[switch] == 0:
+            seen = True
+            assert not m[switch]  # its condition (not (machine_on m0)) is believed false
+            assert "precondition_false" in env._info()["triggers"]
+            break
+        nodes = [n for n in np.flatnonzero(m[:env.WAIT]) if n != load]
+        env.step(int(nodes[0]) if nodes else env.WAIT)
+    assert seen
+    obs, reward, terminated, truncated, info = env.step(load)
+    while not (terminated or truncated):
+        obs, reward, terminated, truncated, info = env.step(first_valid_policy(env))
+    assert info["success"] and info["replans"] == 0
+    assert ex.status[switch] == 0  # skipped: the goal was reached without it
+
+
+def test_action_failure_trigger():
+    model = StochasticModel(actions={"goto_waypoint": ActionModel(1.0, DurationModel())},
+                            source="test")
+    env = running_env(model)
+    env.reset(seed=0)
+    for _ in range(20):
+        obs, reward, terminated, truncated, info = env.step(first_valid_policy(env))
+        if "action_failed" in info["triggers"]:
+            break
+    assert "action_failed" in info["triggers"] and info["failures"] >= 1
+    assert reward < 0
+    # a failed move leaves the robot where it was
+    world = env.executor.world
+    assert world.props >> env.task.prop_index["(robot_at r1 wp0)"] & 1
+
+
+def deadline_problem(tmp_path, deadline):
+    path = tmp_path / "deadline.pddl"
+    path.write_text(RUNNING_EXAMPLE.read_text().replace(
+        "(delivery_destination wp1)", f"(delivery_destination wp1) (at {deadline} (not "
+        "(delivery_destination wp1)))"))
+    return path
+
+
+def slow_model(factor):
+    return StochasticModel(defaults=ActionModel(0.0, DurationModel("uniform", factor,
+                                                                   factor)), source="test")
+
+
+def test_temporal_violation_trigger(tmp_path):
+    env = make_dispatch_env(str(DOMAIN_FILE), str(deadline_problem(tmp_path, 100)),
+                            stochastic=slow_model(2.0))
+    env.reset(seed=0)
+    triggered = False
+    for _ in range(100):
+        obs, reward, terminated, truncated, info = env.step(first_valid_policy(env))
+        if "temporal_violation" in info["triggers"]:
+            triggered = True
+            break
+        if terminated or truncated:
+            break
+    assert triggered  # at double duration the unload cannot end before the deadline
+
+
+def test_repair_timeout_ends_the_episode_with_a_reason(tmp_path):
+    from planexec_env.sim import ReplanRepairer
+
+    env = make_dispatch_env(str(DOMAIN_FILE), str(deadline_problem(tmp_path, 100)),
+                            stochastic=slow_model(2.0),
+                            repairer=ReplanRepairer("kairos", time_limit=1.0))
+    env.reset(seed=0)
+    for _ in range(100):
+        obs, reward, terminated, truncated, info = env.step(first_valid_policy(env))
+        if "temporal_violation" in info["triggers"]:
+            break
+    began = time.perf_counter()
+    obs, reward, terminated, truncated, info = env.step(env.REPAIR)
+    assert time.perf_counter() - began < 1.0 + 2.0 + 60  # limit + grace + finishing actions
+    assert terminated and not info["success"]
+    assert info["failure_reason"].startswith("repair failed")
+    assert env.action_masks()[:env.WAIT].sum() == 0
+
+
+def test_invalid_action_is_a_penalised_no_op():
+    env = running_env()
+    env.reset(seed=0)
+    m = env.action_masks()
+    invalid = int(np.flatnonzero(m == 0)[0])
+    before = env.executor.status.copy()
+    obs, reward, terminated, truncated, info = env.step(invalid)
+    assert info["invalid_action"] and reward < 0
+    assert (env.executor.status == before).all()
+
+
+def rollout(env, seed, steps=60):
+    rng = np.random.default_rng(seed)
+    obs, info = env.reset(seed=seed)
+    trace = [info["clock"]]
+    for _ in range(steps):
+        m = env.action_masks()
+        assert m.any() and m[env.WAIT] == 1
+        for value in obs.values():
+            assert np.isfinite(value).all()
+            assert value.dtype == np.float32
+        a = int(rng.choice(np.flatnonzero(m[:env.REPAIR])))
+        if info["triggers"]:
+            a = env.REPAIR
+        obs, reward, terminated, truncated, info = env.step(a)
+        trace.append((a, round(reward, 9), info["clock"], info["replans"]))
+        if terminated or truncated:
+            break
+    return trace
+
+
+def test_same_seed_same_episode(delivery_env):
+    env = delivery_env.unwrapped
+    for seed in range(12):
+        assert rollout(env, seed) == rollout(env, seed)
+
+
+def test_render_modes():
+    env = running_env(render_mode="ansi")
+    env.reset(seed=0)
+    text = env.render()
+    assert "running_example" in text and "(goto_waypoint" in text
+    env = running_env(render_mode="rgb_array")
+    env.reset(seed=0)
+    image = env.render()
+    assert image.ndim == 3 and image.shape[2] == 3 and image.dtype == np.uint8
+    assert image.std() > 0
