@@ -55,24 +55,22 @@ class ObservationLayout:
 
 
 def _squash(x: np.ndarray) -> np.ndarray:
-    """Time slacks into [-1, 1] (tanh), inf to +-1."""
-    return np.tanh(np.nan_to_num(x, posinf=50.0, neginf=-50.0))
+    """Time slacks into [-1, 1] (tanh; +-inf give +-1)."""
+    return np.tanh(np.clip(x, -50.0, 50.0))
 
 
-def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
-                      owners: List[int], schema_ids: List[int]) -> dict:
+def _template(layout: ObservationLayout, ex: Executor, owners: List[int],
+              schema_ids: List[int]) -> np.ndarray:
+    """The per-node features that only change with the plan (cached per plan graph)."""
     g = ex.graph
-    n = g.num_nodes
     L = layout
     feats = np.zeros((L.max_nodes, L.node_features), dtype=np.float32)
-    k = min(n, L.max_nodes)
+    k = min(g.num_nodes, L.max_nodes)
     idx = np.arange(k)
     feats[idx, 0] = 1.0
     kinds = g.kinds[:k]
     for j, kind in enumerate(NODE_KINDS):
         feats[idx, 1 + j] = kinds == kind
-    for j, status in enumerate(STATUSES):
-        feats[idx, 4 + j] = ex.status[:k] == status
     base = 8
     sch = np.asarray(schema_ids[:k])
     valid = sch >= 0
@@ -82,23 +80,33 @@ def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
     valid = (own >= 0) & (own < L.robots)
     feats[idx[valid], base + own[valid]] = 1.0
     base += L.robots
+    feats[idx, base + 3] = np.clip(ex.nominal_durations[:k] / L.time_scale, 0, 1)
+    return feats
+
+
+def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
+                      owners: List[int], schema_ids: List[int]) -> dict:
+    g = ex.graph
+    L = layout
+    cached = getattr(ex, "_observation_template", None)
+    if cached is None or cached[0] is not g:
+        cached = (g, _template(layout, ex, owners, schema_ids))
+        ex._observation_template = cached
+    feats = cached[1].copy()
+    k = min(g.num_nodes, L.max_nodes)
+    status = ex.status[:k]
+    for j, value in enumerate(STATUSES):
+        feats[:k, 4 + j] = status == value
+    base = 8 + len(L.schemas) + L.robots
     now = ex.relative_now()
     d = ex.stn.d
-    earliest = -d[:k, 0]
-    latest = d[0, :k]
-    prob = np.array([ex.node_probability(i) if ex.status[i] == PENDING and kinds[i] != END
-                     else 0.0 for i in range(k)], dtype=np.float32)
+    kinds = g.kinds[:k]
+    prob = np.where((status == PENDING) & (kinds != END), ex.probabilities()[:k], 0.0)
     prob[0] = 0.0
-    feats[idx, base] = prob
-    feats[idx, base + 1] = _squash((earliest - now) / L.time_scale)
-    feats[idx, base + 2] = _squash((latest - now) / L.time_scale)
-    dur = np.zeros(k)
-    for i in range(1, k):
-        if kinds[i] == START:
-            a = ex.task.actions[int(g.actions[i])]
-            dur[i] = a.duration_bounds(ex.world.values)[0]
-    feats[idx, base + 3] = np.clip(dur / L.time_scale, 0, 1)
-    feats[idx, base + 4] = mask[:k]
+    feats[:k, base] = prob
+    feats[:k, base + 1] = _squash((-d[:k, 0] - now) / L.time_scale)
+    feats[:k, base + 2] = _squash((d[0, :k] - now) / L.time_scale)
+    feats[:k, base + 4] = mask[:k]
     beliefs = np.zeros(L.max_props, dtype=np.float32)
     m = min(len(ex.belief.rho), L.max_props)
     beliefs[:m] = ex.belief.rho[:m]
@@ -108,7 +116,9 @@ def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
     fluents[:m] = np.clip(v[:m], -10, 10)
     clock = np.array([min(ex.now / L.time_scale, 10.0)], dtype=np.float32)
     deadlines = np.full(L.max_deadlines, -1.0, dtype=np.float32)
-    for j, til in enumerate(ex.task.tils[:L.max_deadlines]):
-        deadlines[j] = np.clip((til.time - ex.now) / L.time_scale, -1.0, 10.0)
+    tils = ex.task.tils[:L.max_deadlines]
+    if tils:
+        times = np.array([t.time for t in tils])
+        deadlines[:len(tils)] = np.clip((times - ex.now) / L.time_scale, -1.0, 10.0)
     return {"nodes": feats, "beliefs": beliefs, "fluents": fluents, "clock": clock,
             "deadlines": deadlines}

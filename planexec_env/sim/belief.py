@@ -15,13 +15,19 @@ from ..task.model import Task
 from .ground import GroundModel
 
 
+def bits_to_array(bits: int, n: int) -> np.ndarray:
+    """A Python-int bitset as a float64 0/1 array of length ``n``."""
+    raw = np.frombuffer(bits.to_bytes((n + 7) // 8 or 1, "little"), dtype=np.uint8)
+    return np.unpackbits(raw, bitorder="little")[:n].astype(np.float64)
+
+
 class Belief:
     """rho per proposition, updated from the ground truth through the sensing model."""
 
     def __init__(self, task: Task, model: GroundModel, props: int, time: float = 0.0):
         self.task, self.model = task, model
         n = task.num_props
-        self.rho = np.array([(props >> i) & 1 for i in range(n)], dtype=np.float64)
+        self.rho = bits_to_array(props, n)
         self._last_value = self.rho.copy()
         self._last_time = np.full(n, time)
         self._unsensed = np.array([not (model.sensed_bits >> i & 1) for i in range(n)])
@@ -30,8 +36,7 @@ class Belief:
     def observe(self, props: int, time: float, touched: int = 0) -> None:
         """Updates rho at ``time`` from the true ``props``; ``touched`` are facts the agent's
         own actions just changed (known)."""
-        truth = np.array([(props >> i) & 1 for i in range(self.task.num_props)],
-                         dtype=np.float64)
+        truth = bits_to_array(props, self.task.num_props)
         self.rho[self._unsensed] = truth[self._unsensed]
         for s in self.model.sensing:
             seen = bool(props & s.witnesses) or bool(touched >> s.prop & 1)
@@ -47,10 +52,8 @@ class Belief:
 
     def believed_props(self) -> int:
         """The ``P`` part of the state: the propositions believed more likely true than not."""
-        bits = 0
-        for i in np.flatnonzero(self.rho >= 0.5):
-            bits |= 1 << int(i)
-        return bits
+        packed = np.packbits(self.rho >= 0.5, bitorder="little")
+        return int.from_bytes(packed.tobytes(), "little")
 
     def joint(self, pos: np.ndarray, neg: np.ndarray) -> float:
         """Joint belief of ``pos`` true and ``neg`` false: prod rho * prod (1 - rho)."""

@@ -68,6 +68,8 @@ class Executor:
         self.epsilon = epsilon
         self.metrics = Metrics()
         self.world: Optional[World] = None
+        self._version = 0
+        self._cache: Dict[str, object] = {}
 
     # --- episode --------------------------------------------------------------------------
 
@@ -113,6 +115,35 @@ class Executor:
         self._done_bits = 1
         self._active: Dict[int, int] = {}  # ground action -> its start node being executed
         self.triggers = set()
+        self._tables()
+        self._version += 1
+
+    def _tables(self) -> None:
+        """Per-node numpy tables for the hot path (mask, triggers, observation)."""
+        g, p, n = self.graph, self.order_problem, self.graph.num_nodes
+        self._startlike = np.isin(g.kinds, (START, INSTANT))
+        self._startlike[0] = False
+        self._pred_pop = np.zeros((n, n), dtype=bool)
+        self._pred_plan = np.zeros((n, n), dtype=bool)
+        for e in g.edges:
+            if e.lb > 0 and e.source != 0:
+                self._pred_plan[e.target, e.source] = True
+                if e.label != "causal":
+                    self._pred_pop[e.target, e.source] = True
+        sentinel = self.task.num_props
+        width = max(1, max(len(x) for x in p.pos_idx), max(len(x) for x in p.neg_idx))
+        self._pos = np.full((n, width), sentinel, dtype=np.int64)
+        self._neg = np.full((n, width), sentinel, dtype=np.int64)
+        for i in range(n):
+            self._pos[i, :len(p.pos_idx[i])] = p.pos_idx[i]
+            self._neg[i, :len(p.neg_idx[i])] = p.neg_idx[i]
+        self._numeric_nodes = [i for i in range(n) if p.num_pre[i]]
+        self._node_actions = np.asarray(g.actions, dtype=np.int64)
+        self.nominal_durations = np.zeros(n)
+        for i in range(1, n):
+            if g.kinds[i] == START:
+                self.nominal_durations[i] = self.task.actions[int(g.actions[i])].duration_bounds(
+                    self.task.init_values)[0]
 
     def _widen(self, graph: PlanGraph) -> PlanGraph:
         """Duration edges widened to the duration model's range: a sampled duration never
@@ -135,44 +166,67 @@ class Executor:
     def relative_now(self) -> float:
         return self.now - self.offset
 
+    def _cached(self, name: str, compute):
+        key = (name, self._version)
+        if key not in self._cache:
+            if len(self._cache) > 16:
+                self._cache.clear()
+            self._cache[key] = compute()
+        return self._cache[key]
+
+    def probabilities(self) -> np.ndarray:
+        """Joint belief of every node's conditions (0 where a numeric condition is false)."""
+        def compute():
+            rho = self.belief.rho
+            true_side = np.append(rho, 1.0)
+            false_side = np.append(rho, 0.0)
+            q = true_side[self._pos].prod(axis=1) * (1.0 - false_side[self._neg]).prod(axis=1)
+            values = self.world.values
+            from ..task.expressions import holds
+            num_pre = self.order_problem.num_pre
+            for i in self._numeric_nodes:
+                if q[i] > 0 and not all(holds(c, values) for c in num_pre[i]):
+                    q[i] = 0.0
+            return q
+        return self._cached("q", compute)
+
     def node_probability(self, node: int) -> float:
         """Joint belief of a node's conditions (0 when a numeric condition is false)."""
-        p = self.order_problem
-        q = self.belief.joint(p.pos_idx[node], p.neg_idx[node])
-        from ..task.expressions import holds
-        if q > 0 and not all(holds(c, self.world.values) for c in p.num_pre[node]):
-            return 0.0
-        return q
+        return float(self.probabilities()[node])
+
+    def _due_vector(self, plan: bool = False) -> np.ndarray:
+        def compute():
+            not_done = self.status != DONE
+            preds = self._pred_plan if plan else self._pred_pop
+            blocked = (preds & not_done[None, :]).any(axis=1)
+            return (self.status == PENDING) & self._startlike & ~blocked
+        return self._cached("due_plan" if plan else "due", compute)
 
     def due(self, node: int) -> bool:
-        """Pending start/instant node whose predecessors are done."""
-        return self.status[node] == PENDING and self.graph.kinds[node] in (START, INSTANT) \
-            and (self.preds[node] & ~self._done_bits) == 0
+        """Pending start/instant node whose adaptable-POP predecessors are done."""
+        return bool(self._due_vector()[node])
 
     def due_in_plan(self, node: int) -> bool:
         """Pending start/instant node whose predecessors in the plan (causal links included)
         are done: the node the plan says to execute next."""
-        return self.status[node] == PENDING and self.graph.kinds[node] in (START, INSTANT) \
-            and (self.plan_preds[node] & ~self._done_bits) == 0
+        return bool(self._due_vector(plan=True)[node])
 
     def mask(self) -> np.ndarray:
         """Which nodes may be dispatched now (bool over the graph's nodes)."""
-        n = self.graph.num_nodes
-        out = np.zeros(n, dtype=bool)
-        if self.done:
+        def compute():
+            n = self.graph.num_nodes
+            if self.done or not self.stn.consistent:
+                return np.zeros(n, dtype=bool)
+            now = self.relative_now()
+            d = self.stn.d
+            earliest, latest = -d[:, 0], d[0, :]
+            out = self._due_vector() & (earliest <= now + TOLERANCE) & \
+                (now <= latest + TOLERANCE) & (self.probabilities() > self.threshold)
+            running = self.world.running
+            if running:
+                out &= ~np.isin(self._node_actions, list(running))
             return out
-        now = self.relative_now()
-        running = self.world.running
-        for node in range(1, n):
-            if not self.due(node):
-                continue
-            if int(self.graph.actions[node]) in running:
-                continue
-            if not self.stn.would_be_consistent(node, now):
-                continue
-            if self.node_probability(node) > self.threshold:
-                out[node] = True
-        return out
+        return self._cached("mask", compute).copy()
 
     def order_state(self) -> OrderState:
         """The current state for the order extractor (paper 000, Phase 2)."""
@@ -186,11 +240,10 @@ class Executor:
         """The next world event, or the earliest start of a due node after now."""
         t = self.world.next_event_time()
         now = self.relative_now()
-        for node in range(1, self.graph.num_nodes):
-            if self.due(node):
-                earliest = self.stn.earliest(node)
-                if earliest > now + TOLERANCE:
-                    t = min(t, earliest + self.offset)
+        earliest = -self.stn.d[:, 0]
+        later = self._due_vector() & (earliest > now + TOLERANCE)
+        if later.any():
+            t = min(t, float(earliest[later].min()) + self.offset)
         return t
 
     # --- actions --------------------------------------------------------------------------
@@ -282,17 +335,15 @@ class Executor:
                     if self.graph.partner[start] >= 0:
                         self.status[self.graph.partner[start]] = FAILED
         self.belief.observe(self.world.props, self.now, touched)
+        self._version += 1
         now = self.relative_now()
-        for node in range(1, self.graph.num_nodes):
-            if self.status[node] == PENDING and self.stn.latest(node) < now - TOLERANCE:
-                self.triggers.add("temporal_violation")
-                break
-        for node in range(1, self.graph.num_nodes):
-            if self.due_in_plan(node) and self.plan_stn.consistent and \
-                    self.plan_stn.earliest(node) <= now + TOLERANCE and \
-                    self.node_probability(node) <= self.threshold:
+        pending = self.status == PENDING
+        if (pending & (self.stn.d[0, :] < now - TOLERANCE)).any():
+            self.triggers.add("temporal_violation")
+        if self.plan_stn.consistent:
+            due = self._due_vector(plan=True) & (-self.plan_stn.d[:, 0] <= now + TOLERANCE)
+            if (due & (self.probabilities() <= self.threshold)).any():
                 self.triggers.add("precondition_false")
-                break
         if self.world.goal_reached() and not self.world.running:
             self.done = True
             if self.metrics.goal_time is None:

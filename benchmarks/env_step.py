@@ -1,0 +1,85 @@
+"""env.step throughput of a random masked policy on the paper suite, and memory per env.
+
+    python benchmarks/env_step.py [--episodes 78] [--seed 0]
+
+The policy picks uniformly among the valid dispatch actions and WAIT, and REPAIRs when a
+replanning trigger is active. Steps that REPAIR are timed separately (they call the planner),
+so "steps/s" is the simulator + mask + observation throughput. Memory: tracemalloc of one
+constructed and reset env (the shared task/plan caches included).
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import time
+import tracemalloc
+import warnings
+
+import numpy as np
+
+warnings.filterwarnings("ignore")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=78)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    import gymnasium as gym
+
+    import planexec_env  # noqa: F401
+
+    tracemalloc.start()
+    env = gym.make("planexec/Delivery-v0").unwrapped
+    env.reset(seed=args.seed)
+    current, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+
+    rng = np.random.default_rng(args.seed)
+    step_time = repair_time = 0.0
+    steps = repairs = 0
+    successes = 0
+    per_episode = []
+    for ep in range(args.episodes):
+        obs, info = env.reset(seed=args.seed + ep)
+        done = False
+        ep_steps, ep_time = 0, 0.0
+        while not done:
+            if info["triggers"]:
+                action = env.REPAIR
+            else:
+                mask = env.action_masks()
+                action = int(rng.choice(np.flatnonzero(mask[:env.REPAIR])))
+            began = time.perf_counter()
+            obs, reward, terminated, truncated, info = env.step(action)
+            elapsed = time.perf_counter() - began
+            if action == env.REPAIR:
+                repair_time += elapsed
+                repairs += 1
+            else:
+                step_time += elapsed
+                steps += 1
+                ep_steps += 1
+                ep_time += elapsed
+            done = terminated or truncated
+        successes += info["success"]
+        per_episode.append(ep_steps / ep_time if ep_time else 0.0)
+
+    print(f"# env_step benchmark, {time.strftime('%Y-%m-%d')}, {platform.machine()}, "
+          f"python {platform.python_version()}, one process")
+    print()
+    print("| measure | value |")
+    print("|---|---|")
+    print(f"| episodes (random masked policy) | {args.episodes} ({successes} reached the goal) |")
+    print(f"| steps without repair | {steps} |")
+    print(f"| steps/s (repairs excluded) | {steps / step_time:,.0f} |")
+    print(f"| steps/s per episode, median | {statistics.median(per_episode):,.0f} |")
+    print(f"| repairs | {repairs}, {repair_time / max(1, repairs) * 1e3:.1f} ms mean |")
+    print(f"| memory of one env after reset (tracemalloc) | {current / 2**20:.1f} MiB "
+          f"(peak {peak / 2**20:.1f} MiB) |")
+
+
+if __name__ == "__main__":
+    main()
