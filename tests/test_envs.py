@@ -211,3 +211,18 @@ def test_render_modes():
     image = env.render()
     assert image.ndim == 3 and image.shape[2] == 3 and image.dtype == np.uint8
     assert image.std() > 0
+
+
+def test_generator_mode_draws_new_problems_from_np_random():
+    env = gym.make("planexec/Delivery-v0", generator={"machines": 3, "locations": 4,
+                                                      "orders": 2}, max_nodes=128).unwrapped
+    names = {env.reset(seed=seed)[1]["task"] for seed in (3, 4)}
+    assert len(names) == 2
+    assert env.reset(seed=3)[1]["task"] == env.reset(seed=3)[1]["task"]
+
+
+def test_suite_task_by_name():
+    env = gym.make("planexec/Delivery-v0", task="delivery_05").unwrapped
+    assert env.reset(seed=0)[1]["task"] == "delivery_05"
+    with pytest.raises(ValueError, match="unknown task"):
+        env.reset(options={"task": "nope"})

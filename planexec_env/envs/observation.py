@@ -56,7 +56,7 @@ class ObservationLayout:
 
 def _squash(x: np.ndarray) -> np.ndarray:
     """Time slacks into [-1, 1] (tanh; +-inf give +-1)."""
-    return np.tanh(np.clip(x, -50.0, 50.0))
+    return np.tanh(x)
 
 
 def _template(layout: ObservationLayout, ex: Executor, owners: List[int],
@@ -111,14 +111,16 @@ def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
     m = min(len(ex.belief.rho), L.max_props)
     beliefs[:m] = ex.belief.rho[:m]
     fluents = np.zeros(L.max_fluents, dtype=np.float32)
-    v = np.nan_to_num(ex.world.values / L.value_scale, nan=0.0)
+    v = ex.world.values / L.value_scale
+    v[np.isnan(v)] = 0.0
     m = min(len(v), L.max_fluents)
-    fluents[:m] = np.clip(v[:m], -10, 10)
+    fluents[:m] = np.minimum(np.maximum(v[:m], -10.0), 10.0)
     clock = np.array([min(ex.now / L.time_scale, 10.0)], dtype=np.float32)
     deadlines = np.full(L.max_deadlines, -1.0, dtype=np.float32)
     tils = ex.task.tils[:L.max_deadlines]
     if tils:
         times = np.array([t.time for t in tils])
-        deadlines[:len(tils)] = np.clip((times - ex.now) / L.time_scale, -1.0, 10.0)
+        deadlines[:len(tils)] = np.minimum(np.maximum((times - ex.now) / L.time_scale, -1.0),
+                                           10.0)
     return {"nodes": feats, "beliefs": beliefs, "fluents": fluents, "clock": clock,
             "deadlines": deadlines}

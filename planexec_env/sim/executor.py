@@ -123,13 +123,16 @@ class Executor:
         g, p, n = self.graph, self.order_problem, self.graph.num_nodes
         self._startlike = np.isin(g.kinds, (START, INSTANT))
         self._startlike[0] = False
-        self._pred_pop = np.zeros((n, n), dtype=bool)
-        self._pred_plan = np.zeros((n, n), dtype=bool)
+        self._pred_pop = np.zeros((n, n), dtype=np.float32)  # float: blocked = preds @ x
+        self._pred_plan = np.zeros((n, n), dtype=np.float32)
         for e in g.edges:
             if e.lb > 0 and e.source != 0:
-                self._pred_plan[e.target, e.source] = True
+                self._pred_plan[e.target, e.source] = 1.0
                 if e.label != "causal":
-                    self._pred_pop[e.target, e.source] = True
+                    self._pred_pop[e.target, e.source] = 1.0
+        self._nodes_of_action: Dict[int, List[int]] = {}
+        for i in range(1, n):
+            self._nodes_of_action.setdefault(int(g.actions[i]), []).append(i)
         sentinel = self.task.num_props
         width = max(1, max(len(x) for x in p.pos_idx), max(len(x) for x in p.neg_idx))
         self._pos = np.full((n, width), sentinel, dtype=np.int64)
@@ -138,7 +141,6 @@ class Executor:
             self._pos[i, :len(p.pos_idx[i])] = p.pos_idx[i]
             self._neg[i, :len(p.neg_idx[i])] = p.neg_idx[i]
         self._numeric_nodes = [i for i in range(n) if p.num_pre[i]]
-        self._node_actions = np.asarray(g.actions, dtype=np.int64)
         self.nominal_durations = np.zeros(n)
         for i in range(1, n):
             if g.kinds[i] == START:
@@ -196,9 +198,9 @@ class Executor:
 
     def _due_vector(self, plan: bool = False) -> np.ndarray:
         def compute():
-            not_done = self.status != DONE
+            not_done = (self.status != DONE).astype(np.float32)
             preds = self._pred_plan if plan else self._pred_pop
-            blocked = (preds & not_done[None, :]).any(axis=1)
+            blocked = preds @ not_done > 0.5
             return (self.status == PENDING) & self._startlike & ~blocked
         return self._cached("due_plan" if plan else "due", compute)
 
@@ -222,9 +224,9 @@ class Executor:
             earliest, latest = -d[:, 0], d[0, :]
             out = self._due_vector() & (earliest <= now + TOLERANCE) & \
                 (now <= latest + TOLERANCE) & (self.probabilities() > self.threshold)
-            running = self.world.running
-            if running:
-                out &= ~np.isin(self._node_actions, list(running))
+            for a in self.world.running:
+                for node in self._nodes_of_action.get(a, ()):
+                    out[node] = False
             return out
         return self._cached("mask", compute).copy()
 
