@@ -243,28 +243,37 @@ class DispatchEnv(gym.Env):
     def step(self, action):
         if self.executor is None:
             raise RuntimeError("call reset() before step()")
-        ex = self.executor
-        cfg = self.reward_config
-        action = int(action)
-        before = ex.now
-        reward = 0.0
-        self._last_invalid = False
         if self._terminated:
             self._last_invalid = True
             return self._observation(), 0.0, True, False, self._info()
-        mask = self.action_masks()
-        if action < 0 or action >= self.action_space.n or not mask[action]:
+        before = self._begin_step()
+        reward = self._act(int(action))
+        reward, terminated, truncated = self._end_step(before, reward)
+        return self._observation(), reward, terminated, truncated, self._info()
+
+    # The three parts of a step, shared with the multi-agent env (several _act per step).
+
+    def _begin_step(self) -> float:
+        self._last_invalid = False
+        return self.executor.now
+
+    def _act(self, action: int) -> float:
+        """Carries out one action; returns its immediate reward (penalties)."""
+        ex, cfg = self.executor, self.reward_config
+        if self._terminated:
+            return 0.0
+        if action < 0 or action >= self.action_space.n or not self.action_masks()[action]:
             self._last_invalid = True
-            reward -= cfg.invalid
-        elif action == self.WAIT:
+            return -cfg.invalid
+        if action == self.WAIT:
             if math.isinf(ex.next_decision_time()):
                 self._failure_reason = "nothing left to wait for"
                 self._terminated = True
             else:
                 ex.wait()
-        elif action == self.REPAIR:
+            return 0.0
+        if action == self.REPAIR:
             result = ex.repair()
-            reward -= cfg.replan
             if not result.ok and not ex.done:
                 self._failure_reason = f"repair failed: {result.reason}"
                 self._terminated = True
@@ -274,8 +283,12 @@ class DispatchEnv(gym.Env):
                 self._terminated = True
             else:
                 self._owners_and_schemas()
-        else:
-            ex.dispatch(action)
+            return -cfg.replan
+        ex.dispatch(action)
+        return 0.0
+
+    def _end_step(self, before: float, reward: float):
+        ex, cfg = self.executor, self.reward_config
         self._steps += 1
         reward -= cfg.time * (ex.now - before)
         failures = ex.metrics.failures - self._failures_seen
@@ -295,7 +308,7 @@ class DispatchEnv(gym.Env):
         if truncated:
             ex.metrics.failure_reason = "time limit" if ex.now >= self.time_limit \
                 else "step limit"
-        return self._observation(), float(reward), self._terminated, truncated, self._info()
+        return float(reward), self._terminated, truncated
 
     def action_masks(self) -> np.ndarray:
         """np.int8 over the action space; WAIT and REPAIR are always 1."""
