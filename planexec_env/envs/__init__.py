@@ -5,13 +5,19 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
-from .dispatch import DispatchEnv, RewardConfig
+from .dispatch import DispatchEnv, RewardConfig, SymbolicView
 
 
 def make_delivery_env(suite: Optional[str] = "paper", task: Optional[str] = None,
                       generator: Optional[dict] = None, stochastic="default", **kwargs):
     """The Robot Delivery env: the paper suite (all 39 tasks, or ``task=`` one of them), or
     the generator with its parameters (``generator={"machines": 3, "locations": 5, ...}``)."""
+    return DispatchEnv(**delivery_kwargs(suite, task, generator, stochastic, **kwargs))
+
+
+def delivery_kwargs(suite: Optional[str] = "paper", task: Optional[str] = None,
+                    generator: Optional[dict] = None, stochastic="default", **kwargs) -> dict:
+    """DispatchEnv arguments for the Robot Delivery domain (see make_delivery_env)."""
     from ..domains.delivery import DOMAIN_FILE, HERE, generate
     from ..domains.delivery.suite import load_suite
 
@@ -38,7 +44,7 @@ def make_delivery_env(suite: Optional[str] = "paper", task: Optional[str] = None
             if not entries:
                 raise ValueError(f"no task {task!r} in suite {suite!r}")
         tasks = [(e.name, str(DOMAIN_FILE), e.problem_file) for e in entries]
-    return DispatchEnv(tasks, generator=gen, stochastic=stochastic, **kwargs)
+    return dict(tasks=tasks, generator=gen, stochastic=stochastic, **kwargs)
 
 
 def make_dispatch_env(domain: str, problem: str, stochastic: Optional[str] = None, **kwargs):
@@ -56,7 +62,17 @@ def register_envs() -> None:
     if "planexec/Dispatch-v0" not in registry:
         register(id="planexec/Dispatch-v0", entry_point="planexec_env.envs:make_dispatch_env",
                  disable_env_checker=True)
+    try:  # PettingZoo's registry exists from 1.27 on
+        from pettingzoo import aec_registry, parallel_registry
+        from pettingzoo import register as pz_register
+    except ImportError:
+        return
+    if "planexec/Delivery-v0" not in parallel_registry:
+        pz_register("parallel", "planexec/Delivery-v0",
+                    entry_point="planexec_env.envs.parallel:parallel_env")
+    if "planexec/Delivery-v0" not in aec_registry:
+        pz_register("aec", "planexec/Delivery-v0", entry_point="planexec_env.envs.parallel:env")
 
 
-__all__ = ["DispatchEnv", "RewardConfig", "make_delivery_env", "make_dispatch_env",
-           "register_envs"]
+__all__ = ["DispatchEnv", "RewardConfig", "SymbolicView", "delivery_kwargs",
+           "make_delivery_env", "make_dispatch_env", "register_envs"]

@@ -1,0 +1,212 @@
+"""DispatchParallelEnv: one PettingZoo agent per robot over the shared adaptable plan."""
+
+from __future__ import annotations
+
+import functools
+from typing import Dict, List, Optional
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from .dispatch import DispatchEnv
+
+
+class DispatchParallelEnv(ParallelEnv):
+    """Multi-robot dispatch: each robot dispatches the plan nodes it owns.
+
+    ## Description
+    The same task, plan, world and executor as :class:`DispatchEnv` (all of its arguments
+    are accepted), with one agent per robot of the task. A node is owned by the robot that is
+    the first parameter of its action (``goto_waypoint ?r ...``, ``wait_load_at_machine ?r
+    ?helper ?m``: the loading robot). Nodes whose action has no robot first parameter belong to
+    nobody and cannot be dispatched here.
+
+    ## Action Space (per agent)
+    ``Discrete(max_nodes + 2)``: dispatch node ``i`` (valid if the agent owns it and the
+    single-agent mask allows it), WAIT, REPAIR. Invalid or unmasked actions are no-ops with a
+    penalty on that agent's reward, never exceptions.
+
+    Joint actions are carried out in one step in a fixed order: dispatches first, by agent in
+    ``possible_agents`` order; a dispatch that an earlier dispatch of the same step made
+    invalid (two agents dispatching interfering nodes, or the same node) is dropped without
+    penalty and reported in ``info["conflict"]``. Then, if any agent asked REPAIR, one repair.
+    Then, if nobody dispatched or repaired and some agent asked WAIT, the world advances to its
+    next event.
+
+    ## Observation Space (per agent)
+    ``{"observation": Dict, "action_mask": Box(0, 1, (max_nodes + 2,), int8)}``; the
+    observation is the single-agent Dict (nodes, beliefs, fluents, clock, deadlines) plus
+    ``owned`` (max_nodes,) marking the agent's own nodes and ``agent`` (one-hot over
+    ``possible_agents``). The same space object is returned on every call.
+
+    ## Rewards
+    The team reward of :class:`DispatchEnv`'s reward for the joint step, to every agent, plus
+    the agent's own invalid-action penalty.
+
+    ## Episode End
+    As :class:`DispatchEnv`, for all agents at once; agents are removed from ``agents`` when the
+    episode ends. ``state()`` is the flattened shared observation, for centralised critics.
+    """
+
+    metadata = {"render_modes": ["ansi", "rgb_array"], "name": "planexec_dispatch_v0",
+                "is_parallelizable": True}
+
+    def __init__(self, *args, robot_type: str = "robot", **kwargs):
+        self._env = DispatchEnv(*args, **kwargs)
+        self.render_mode = self._env.render_mode
+        samples = list(self._env._task_cache.values())
+        names = [tuple(t.objects_of_type(robot_type)) for t in samples]
+        if len(set(names)) == 1 and names[0]:
+            self.possible_agents = list(names[0])
+        else:  # tasks with other robot names: generic agent names by object order
+            self.possible_agents = [f"robot_{i}" for i in range(self._env.layout.robots)]
+        self.agents: List[str] = []
+        self._robot_type = robot_type
+        n = self._env.max_nodes
+        inner = dict(self._env.observation_space.spaces)
+        inner["owned"] = spaces.Box(0.0, 1.0, (n,), np.float32)
+        inner["agent"] = spaces.Box(0.0, 1.0, (len(self.possible_agents),), np.float32)
+        self._obs_space = spaces.Dict({
+            "observation": spaces.Dict(inner),
+            "action_mask": spaces.Box(0, 1, (n + 2,), np.int8)})
+        self._obs_spaces = {a: self._obs_space for a in self.possible_agents}
+        self._act_spaces = {a: spaces.Discrete(n + 2) for a in self.possible_agents}
+        size = sum(int(np.prod(s.shape)) for s in self._env.observation_space.spaces.values())
+        self.state_space = spaces.Box(-10.0, 10.0, (size,), np.float32)
+        self.WAIT, self.REPAIR = self._env.WAIT, self._env.REPAIR
+
+    # PettingZoo asks these to return the same object on every call
+    def observation_space(self, agent: str) -> spaces.Space:
+        return self._obs_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Space:
+        return self._act_spaces[agent]
+
+    @property
+    def executor(self):
+        return self._env.executor
+
+    # --- API ----------------------------------------------------------------------------
+
+    def reset(self, seed: Optional[int] = None, options: Optional[dict] = None):
+        _, info = self._env.reset(seed=seed, options=options)
+        self.agents = list(self.possible_agents)
+        self._owners = self._owner_vector()
+        return self._observations(), {a: self._agent_info(info, a, False, False)
+                                      for a in self.agents}
+
+    def step(self, actions: Dict[str, int]):
+        env = self._env
+        if not self.agents:
+            raise RuntimeError("step() after the episode ended: call reset()")
+        before = env._begin_step()
+        penalties = {a: 0.0 for a in self.agents}
+        conflicts = {a: False for a in self.agents}
+        invalid = {a: False for a in self.agents}
+        team = 0.0
+        acted = False
+        dispatches = [(a, int(actions.get(a, self.WAIT))) for a in self.agents]
+        for agent, action in dispatches:
+            if action in (self.WAIT, self.REPAIR):
+                continue
+            if not self._owns(agent, action) or action < 0 or action >= self.WAIT:
+                invalid[agent] = True
+                penalties[agent] -= env.reward_config.invalid
+                continue
+            if not env.action_masks()[action]:
+                if self._was_valid_at_start(action):
+                    conflicts[agent] = True
+                else:
+                    invalid[agent] = True
+                    penalties[agent] -= env.reward_config.invalid
+                continue
+            team += env._act(action)
+            acted = True
+        if any(action == self.REPAIR for _, action in dispatches) and not env._terminated:
+            team += env._act(self.REPAIR)
+            acted = True
+            self._owners = self._owner_vector()
+        if not acted and any(action == self.WAIT for _, action in dispatches):
+            team += env._act(self.WAIT)
+        team, terminated, truncated = env._end_step(before, team)
+        self._mask_at_start = None
+        info = env._info()
+        obs = self._observations()
+        rewards = {a: team + penalties[a] for a in self.agents}
+        terminations = {a: terminated for a in self.agents}
+        truncations = {a: truncated for a in self.agents}
+        infos = {a: self._agent_info(info, a, invalid[a], conflicts[a]) for a in self.agents}
+        if terminated or truncated:
+            self.agents = []
+        return obs, rewards, terminations, truncations, infos
+
+    def state(self) -> np.ndarray:
+        obs = self._env._observation()
+        return np.concatenate([np.asarray(v, dtype=np.float32).ravel() for v in obs.values()])
+
+    def render(self):
+        return self._env.render()
+
+    def close(self):
+        self._env.close()
+
+    # --- helpers ------------------------------------------------------------------------
+
+    def _owner_vector(self) -> np.ndarray:
+        task = self._env.task
+        robots = task.objects_of_type(self._robot_type)
+        owners = np.full(self._env.max_nodes, -1, dtype=np.int64)
+        g = self._env.executor.graph
+        for n in range(1, min(g.num_nodes, self._env.max_nodes)):
+            args = task.actions[int(g.actions[n])].args
+            if args and args[0] in robots:
+                owners[n] = robots.index(args[0])
+        return owners
+
+    def _agent_index(self, agent: str) -> int:
+        return self.possible_agents.index(agent)
+
+    def _owns(self, agent: str, node: int) -> bool:
+        return 0 <= node < len(self._owners) and self._owners[node] == self._agent_index(agent)
+
+    def _was_valid_at_start(self, node: int) -> bool:
+        return bool(self._mask_at_start is not None and self._mask_at_start[node])
+
+    def _agent_mask(self, agent: str, mask: np.ndarray) -> np.ndarray:
+        out = mask.copy()
+        out[:self.WAIT] &= (self._owners == self._agent_index(agent)).astype(np.int8)
+        return out
+
+    def _observations(self) -> dict:
+        env = self._env
+        shared = env._observation()
+        mask = env.action_masks()
+        self._mask_at_start = mask
+        out = {}
+        for agent in self.agents:
+            i = self._agent_index(agent)
+            inner = dict(shared)
+            inner["owned"] = (self._owners == i).astype(np.float32)
+            one_hot = np.zeros(len(self.possible_agents), dtype=np.float32)
+            one_hot[i] = 1.0
+            inner["agent"] = one_hot
+            out[agent] = {"observation": inner, "action_mask": self._agent_mask(agent, mask)}
+        return out
+
+    def _agent_info(self, info: dict, agent: str, invalid: bool, conflict: bool) -> dict:
+        return {**info, "invalid_action": invalid, "conflict": conflict}
+
+
+def parallel_env(**kwargs) -> DispatchParallelEnv:
+    """The parallel env; the Delivery suite by default (``make_delivery_env``'s arguments)."""
+    from . import delivery_kwargs
+
+    return DispatchParallelEnv(**delivery_kwargs(**kwargs))
+
+
+def env(**kwargs):
+    """The AEC version, through PettingZoo's conversion."""
+    from pettingzoo.utils.conversions import parallel_to_aec
+
+    return parallel_to_aec(parallel_env(**kwargs))
