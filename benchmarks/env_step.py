@@ -79,6 +79,38 @@ def main() -> None:
     print(f"| repairs | {repairs}, {repair_time / max(1, repairs) * 1e3:.1f} ms mean |")
     print(f"| memory of one env after reset (tracemalloc) | {current / 2**20:.1f} MiB "
           f"(peak {peak / 2**20:.1f} MiB) |")
+    joint_steps, joint_time, joint_repairs = multi_agent(args.episodes, args.seed)
+    print(f"| multi-agent joint steps/s (DispatchParallelEnv, repairs excluded) | "
+          f"{joint_steps / joint_time:,.0f} ({joint_steps} joint steps, {joint_repairs} "
+          f"repairs) |")
+
+
+def multi_agent(episodes: int, seed: int):
+    """Each robot picks uniformly among its valid dispatches and WAIT; all REPAIR on a
+    trigger."""
+    from planexec_env.envs.parallel import parallel_env
+
+    env = parallel_env()
+    rng = np.random.default_rng(seed)
+    steps, spent, repairs = 0, 0.0, 0
+    for ep in range(episodes):
+        obs, infos = env.reset(seed=seed + ep)
+        while env.agents:
+            info = next(iter(infos.values()))
+            if info["triggers"]:
+                actions = {a: env.REPAIR for a in env.agents}
+            else:
+                actions = {a: int(rng.choice(np.flatnonzero(obs[a]["action_mask"][:env.REPAIR])))
+                           for a in env.agents}
+            began = time.perf_counter()
+            obs, rewards, terms, truncs, infos = env.step(actions)
+            elapsed = time.perf_counter() - began
+            if env.REPAIR in actions.values():
+                repairs += 1
+            else:
+                steps += 1
+                spent += elapsed
+    return steps, spent, repairs
 
 
 if __name__ == "__main__":
