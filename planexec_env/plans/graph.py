@@ -33,7 +33,7 @@ import numpy as np
 
 from ..planning.plan import TimeTriggeredPlan
 from ..task.expressions import fluents_of
-from ..task.model import GroundAction, SnapAction, Task, bitset
+from ..task.model import GroundAction, SnapAction, Task, bits_of as _bits, bitset
 
 CAUSAL, INTERFERENCE, DURATION = "causal", "interference", "duration"
 LABELS = (CAUSAL, INTERFERENCE, DURATION)
@@ -331,11 +331,3 @@ def _condition_fluents(c: NodeConditions) -> frozenset:
         out |= fluents_of(left) | fluents_of(right)
     return frozenset(out)
 
-
-def _bits(x: int):
-    i = 0
-    while x:
-        if x & 1:
-            yield i
-        x >>= 1
-        i += 1

@@ -44,14 +44,7 @@ from .graph import END, INSTANT, PLAN_START, START, PlanGraph
 from .stn import INF, floyd_warshall, weight_matrix
 
 
-def _bits_of(x: int) -> List[int]:
-    out, i = [], 0
-    while x:
-        low = x & -x
-        i = low.bit_length() - 1
-        out.append(i)
-        x ^= low
-    return out
+from ..task.model import bits_of as _bits_of
 
 
 @dataclass

@@ -137,6 +137,18 @@ def _check_keys(path, where, table, allowed):
                            f"{', '.join(sorted(allowed))}")
 
 
+def _required(path, where, table, allowed, required):
+    _check_keys(path, where, table, allowed)
+    for name in required:
+        if name not in table:
+            _fail(path, f"{where}.{name}", "required")
+
+
+def _check_predicate(path, where, literal, predicates):
+    if predicates is not None and literal.predicate not in predicates:
+        _fail(path, where, f"unknown predicate {literal.predicate!r}")
+
+
 def _number(path, where, value, low=None, high=None, positive=False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         _fail(path, where, f"expected a number, got {value!r}")
@@ -206,17 +218,14 @@ def _parse(data, path, schemas, predicates) -> StochasticModel:
     events = []
     for i, table in enumerate(data.get("events", [])):
         where = f"events[{i}]"
-        _check_keys(path, where, table, ("name", "literal", "rate", "condition"))
-        for required in ("literal", "rate"):
-            if required not in table:
-                _fail(path, f"{where}.{required}", "required")
+        _required(path, where, table, ("name", "literal", "rate", "condition"),
+                  ("literal", "rate"))
         literal = parse_literal(table["literal"], path, f"{where}.literal")
         condition = tuple(parse_literal(c, path, f"{where}.condition[{j}]")
                           for j, c in enumerate(table.get("condition", [])))
-        for lit, w in [(literal, f"{where}.literal")] + [
-                (c, f"{where}.condition[{j}]") for j, c in enumerate(condition)]:
-            if predicates is not None and lit.predicate not in predicates:
-                _fail(path, w, f"unknown predicate {lit.predicate!r}")
+        _check_predicate(path, f"{where}.literal", literal, predicates)
+        for j, c in enumerate(condition):
+            _check_predicate(path, f"{where}.condition[{j}]", c, predicates)
         extra = {v for c in condition for v in c.variables()} - set(literal.variables())
         if extra:
             _fail(path, f"{where}.condition", f"variables {sorted(extra)} do not appear in "
@@ -227,15 +236,11 @@ def _parse(data, path, schemas, predicates) -> StochasticModel:
     sensing = []
     for i, table in enumerate(data.get("sensing", [])):
         where = f"sensing[{i}]"
-        _check_keys(path, where, table, ("fact", "when", "prior", "half_life"))
-        for required in ("fact", "when"):
-            if required not in table:
-                _fail(path, f"{where}.{required}", "required")
+        _required(path, where, table, ("fact", "when", "prior", "half_life"), ("fact", "when"))
         fact = parse_literal(table["fact"], path, f"{where}.fact")
         when = parse_literal(table["when"], path, f"{where}.when")
-        for lit, w in ((fact, "fact"), (when, "when")):
-            if predicates is not None and lit.predicate not in predicates:
-                _fail(path, f"{where}.{w}", f"unknown predicate {lit.predicate!r}")
+        _check_predicate(path, f"{where}.fact", fact, predicates)
+        _check_predicate(path, f"{where}.when", when, predicates)
         sensing.append(SensingRule(fact, when,
                                    _number(path, f"{where}.prior", table.get("prior", 0.5), 0, 1),
                                    _number(path, f"{where}.half_life",

@@ -31,6 +31,16 @@ def bitset(indices) -> int:
     return bits
 
 
+def bits_of(bits: int) -> List[int]:
+    """The indices set in a Python-int bitset, ascending."""
+    out = []
+    while bits:
+        low = bits & -bits
+        out.append(low.bit_length() - 1)
+        bits ^= low
+    return out
+
+
 @dataclass(frozen=True)
 class NumericEffect:
     """``fluent  kind  expr`` with kind in ``assign``, ``increase``, ``decrease``."""
