@@ -27,13 +27,15 @@ Resolved here, where the paper leaves it open (the defaults are the paper's read
   goal test requires every started action to have ended, every duration constraint of an
   order in the result is checked.
 - Goal. ``S |= G`` and no action left executing.
-- Ties in :func:`best_order`: among the orders with maximum Q, the lexicographically smallest
-  sequence of node ids, the same rule :func:`argmax_order` applies to an enumeration.
+- Ties in :func:`best_order`: Q is compared to 10 significant digits (:func:`rank`); among the
+  orders with maximum rank(Q), the lexicographically smallest sequence of node ids, the same
+  rule :func:`argmax_order` applies to an enumeration.
 """
 
 from __future__ import annotations
 
 import heapq
+import math
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -259,6 +261,136 @@ class OrderSearch:
         self.add_list = [idx.tolist() for idx in problem.add_idx]
         self.del_list = [idx.tolist() for idx in problem.del_idx]
         self.is_end = [k == END for k in problem.kinds]
+        self._relaxed_setup()
+
+    # --- admissible bound for best_order --------------------------------------------------
+
+    def _relaxed_setup(self) -> None:
+        """Literal ids for the relaxation: condition literals ``2p`` (p) and ``2p+1`` (not p)
+        read beliefs; goal literals ``G + 2p``/``G + 2p + 1`` read P (the goal test)."""
+        p = self.p
+        n_props = len(self.state.rho)
+        self._goal_base = 2 * n_props
+        g = self._goal_base
+        self._pre_lits = [[2 * i for i in self.pos_list[a]] + [2 * i + 1 for i in self.neg_list[a]]
+                          for a in range(p.num_nodes)]
+        self._eff_lits = [[2 * i for i in self.add_list[a]] + [g + 2 * i for i in self.add_list[a]]
+                          + [2 * i + 1 for i in self.del_list[a]]
+                          + [g + 2 * i + 1 for i in self.del_list[a]]
+                          for a in range(p.num_nodes)]
+        # an end node needs its start: "started" literals S + start node
+        self._started_base = 4 * n_props
+        for a in range(1, p.num_nodes):
+            if p.kinds[a] == START:
+                self._eff_lits[a].append(self._started_base + a)
+                self._pre_lits[int(p.partner[a])].append(self._started_base + a)
+        self._goal_lits = [g + 2 * i for i in _bits_of(p.goal_pos)] + \
+            [g + 2 * i + 1 for i in _bits_of(p.goal_neg)]
+        self._goal_props = _bits_of(p.goal_pos | p.goal_neg)
+        relevant = 0
+        for a in range(1, p.num_nodes):
+            relevant |= p.pos[a] | p.neg[a]
+        self._relevant = _bits_of(relevant)
+        self._users: Dict[int, List[int]] = {}
+        self._achievers: Dict[int, List[int]] = {}
+        for a in range(1, p.num_nodes):
+            for lit in self._pre_lits[a]:
+                self._users.setdefault(lit, []).append(a)
+            for lit in self._eff_lits[a]:
+                self._achievers.setdefault(lit, []).append(a)
+
+    def relaxed_bound(self, node: _Node) -> float:
+        """An upper bound on the probability any completion of ``node`` can still multiply in
+        (1 when nothing is uncertain, 0 when the goal is unreachable even relaxed).
+
+        Relaxation: deletes and temporal constraints ignored (an end node still needs its
+        start, or its action executing); a condition literal with belief
+        in (0, 1) may be "assumed" once at cost ``-log rho`` (the real order pays it at least
+        once, and again at every further use before it becomes certain); goal literals hold
+        only in P or by effects. The bound is ``exp(-LM-cut)`` of that relaxed task (Helmert
+        & Domshlak 2009), admissible for the additive costs ``-log q``.
+        """
+        rho, one, zero = node.rho, node.one, node.zero
+        init: List[int] = []
+        assume: Dict[int, float] = {}
+        for i in self._relevant:
+            if one >> i & 1:
+                init.append(2 * i)
+            elif zero >> i & 1:
+                init.append(2 * i + 1)
+            else:
+                assume[2 * i] = -math.log(rho[i])
+                assume[2 * i + 1] = -math.log(1.0 - rho[i])
+        if not assume:
+            return 1.0
+        g = self._goal_base
+        for i in self._goal_props:
+            init.append(g + 2 * i if node.props >> i & 1 else g + 2 * i + 1)
+        for end in _bits_of(node.pending):  # executing actions: their ends may happen
+            init.append(self._started_base + int(self.p.partner[end]))
+        actions = _bits_of(node.open)
+        total = 0.0
+        costs = dict(assume)
+        for _ in range(len(assume) + 1):
+            value, pcf, goal_value, goal_pcf = self._hmax(init, costs, actions)
+            if goal_value == math.inf:
+                return 0.0
+            if goal_value <= 1e-12:
+                break
+            # goal zone: facts from which the goal is reached through zero-cost edges
+            zone = set()
+            stack = [goal_pcf]
+            while stack:
+                f = stack.pop()
+                if f in zone:
+                    continue
+                zone.add(f)
+                for a in self._achievers.get(f, ()):
+                    if a in pcf:  # fired in this h_max; real actions cost nothing
+                        stack.append(pcf[a])
+            cut = [lit for lit in costs if lit in zone and costs[lit] > 1e-15 and
+                   value.get(lit) is not None]
+            if not cut:
+                break
+            m = min(costs[lit] for lit in cut)
+            total += m
+            for lit in cut:
+                costs[lit] -= m
+        return math.exp(-total)
+
+    def _hmax(self, init: List[int], costs: Dict[int, float], actions: List[int]):
+        """h_max by Knuth's generalised Dijkstra; pcf: each fired action's costliest
+        condition (its precondition choice)."""
+        value: Dict[int, float] = {}
+        pcf: Dict[int, int] = {}
+        heap = [(0.0, f) for f in init] + [(c, f) for f, c in costs.items()]
+        heapq.heapify(heap)
+        open_set = set(actions)
+        remaining = {a: len(self._pre_lits[a]) for a in actions}
+        for a in actions:
+            if remaining[a] == 0:
+                pcf[a] = -1
+                for e in self._eff_lits[a]:
+                    heapq.heappush(heap, (0.0, e))
+        while heap:
+            v, f = heapq.heappop(heap)
+            if f in value:
+                continue
+            value[f] = v
+            for a in self._users.get(f, ()):
+                if a in open_set and a not in pcf:
+                    remaining[a] -= 1
+                    if remaining[a] == 0:
+                        pcf[a] = f  # popped last: the costliest condition
+                        for e in self._eff_lits[a]:
+                            if e not in value:
+                                heapq.heappush(heap, (v, e))
+        goal_value, goal_pcf = 0.0, -1
+        for lit in self._goal_lits:
+            v = value.get(lit, math.inf)
+            if v >= goal_value:
+                goal_value, goal_pcf = v, lit
+        return value, pcf, goal_value, goal_pcf
 
     # --- Algorithm 1 pieces --------------------------------------------------------------
 
@@ -491,11 +623,21 @@ def generate_plans(problem: OrderProblem, state: OrderState, *, cap: Optional[in
     return OrderSet(orders, complete, expanded)
 
 
+def rank(q: float) -> float:
+    """Q rounded to 10 significant digits: the precision at which orders are compared (the
+    same factors multiplied in another order differ in the last bits)."""
+    if q <= 0.0:
+        return 0.0
+    return round(q, 9 - math.floor(math.log10(q)))
+
+
 def argmax_order(orders: Sequence[Order]) -> Optional[Order]:
-    """Phase 3 over an enumeration: maximum Q, ties to the lexicographically smallest order."""
+    """Phase 3 over an enumeration: maximum Q (to 10 significant digits, see :func:`rank`),
+    ties to the lexicographically smallest order."""
     best = None
     for o in orders:
-        if best is None or o.q > best.q or (o.q == best.q and o.nodes < best.nodes):
+        if best is None or rank(o.q) > rank(best.q) or (
+                rank(o.q) == rank(best.q) and o.nodes < best.nodes):
             best = o
     return best
 
@@ -524,36 +666,58 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
     order :func:`argmax_order` picks from the full enumeration. Children are evaluated when
     popped (their Q is known from the parent), so a queued node costs no network copy.
 
-    Cost: every partial order with Q above the optimum is expanded. With exact beliefs that is
-    one path (milliseconds at 128 nodes); each uncertain condition the goal cannot avoid
-    multiplies in the interleavings of the nodes before it (see the README's figures).
+    With uncertain beliefs it is A*: ``f = Q x`` :meth:`OrderSearch.relaxed_bound`, an
+    admissible bound on what the rest of the order can still multiply in, so that partial
+    orders that cannot beat the optimum are not expanded (lazily: a child is queued with its
+    parent's f and re-queued with its own when popped). The lexicographic tie-break argument
+    holds for f as for Q. Without uncertainty (or with ``psi``/``goal_uses_rho``) f is Q.
     ``max_expansions``/``max_seconds`` stop the search: ``complete`` is then False.
     """
     import time
 
     stop_at = None if max_seconds is None else time.perf_counter() + max_seconds
     search = OrderSearch(problem, state, threshold, psi, goal_uses_rho, order_epsilon)
+    informed = not psi and not goal_uses_rho
+
+    def bound(node) -> float:
+        """rank(f), f = Q x the relaxed bound nudged up by 1e-12 so that rounding never puts
+        it below the Q of an optimal completion; a goal's is rank(Q)."""
+        if not informed:
+            return rank(node.q)
+        h = search.relaxed_bound(node)
+        return 0.0 if h == 0.0 else rank(min(node.q, node.q * h * (1.0 + 1e-12)))
+
     root = search.root()
-    heap = [(-1.0, (), root, -1, 1.0)]
+    heap = [(-bound(root), (), root, -1, 1.0, root)]
     expanded = 0
     while heap:
-        neg_q, seq, parent, a, q = heapq.heappop(heap)
+        neg_f, seq, parent, a, q, node = heapq.heappop(heap)
         if a == -2:  # a goal re-queued with its goal probability folded in
             return BestOrder(Order(q, seq), expanded)
-        node = parent if a < 0 else search.child(parent, a, q)
         if node is None:
-            continue
+            node = search.child(parent, a, q)
+            if node is None:
+                continue
+            f = bound(node)
+            if f <= 0.0:
+                continue  # the goal is unreachable from here, even relaxed
+            if f < -neg_f:  # queued with the parent's optimistic key: re-queue exactly
+                heapq.heappush(heap, (-f, seq, None, a, q, node))
+                continue
         expanded += 1
         if search.goal(node):
             if goal_uses_rho:
                 final = node.q * search.goal_probability(node)
-                if final < node.q:  # re-queue with its final probability
-                    heapq.heappush(heap, (-final, seq, node, -2, final))
+                if rank(final) < rank(node.q):  # re-queue with its final probability
+                    heapq.heappush(heap, (-rank(final), seq, node, -2, final, None))
                     continue
             return BestOrder(Order(node.q, node.seq), expanded)
         if (max_expansions is not None and expanded >= max_expansions) or (
                 stop_at is not None and expanded % 64 == 0 and time.perf_counter() > stop_at):
             return BestOrder(None, expanded, complete=False)
+        f_node = -neg_f if a >= 0 else bound(node)
         for q_child, b in search.valid_nodes(node):
-            heapq.heappush(heap, (-(node.q * q_child), node.seq + (b,), node, b, q_child))
+            # the parent's f bounds the child's from above: an optimistic key until popped
+            key = min(f_node, rank(node.q * q_child))
+            heapq.heappush(heap, (-key, node.seq + (b,), node, b, q_child, None))
     return BestOrder(None, expanded)
