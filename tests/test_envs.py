@@ -226,3 +226,24 @@ def test_suite_task_by_name():
     assert env.reset(seed=0)[1]["task"] == "delivery_05"
     with pytest.raises(ValueError, match="unknown task"):
         env.reset(options={"task": "nope"})
+
+
+def test_repaired_plan_larger_than_max_nodes_ends_the_episode():
+    from planexec_env.planning import PlanStep, TimeTriggeredPlan
+    from planexec_env.sim import RepairResult
+
+    class Padding:
+        """Returns the current plan with extra localise steps: more nodes than max_nodes."""
+        name, needs_idle = "padding", True
+
+        def repair(self, request):
+            extra = tuple(PlanStep(200.0 + 6 * i, "localise", ("r0", "wp1"), 5.0)
+                          for i in range(10))
+            return RepairResult(TimeTriggeredPlan(request.plan.steps + extra))
+
+    nodes_before = 1 + 2 * 9  # the running example's plan: 9 durative steps
+    env = running_env(repairer=Padding(), max_nodes=nodes_before + 5)
+    env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(env.REPAIR)
+    assert terminated and "max_nodes" in info["failure_reason"]
+    assert env.observation_space.contains(obs)

@@ -274,6 +274,7 @@ class DispatchEnv(gym.Env):
             return 0.0
         if action == self.REPAIR:
             result = ex.repair()
+            self._owners_and_schemas()  # the plan graph may be new
             if not result.ok and not ex.done:
                 self._failure_reason = f"repair failed: {result.reason}"
                 self._terminated = True
@@ -281,8 +282,6 @@ class DispatchEnv(gym.Env):
                 self._failure_reason = (f"the repaired plan has {ex.graph.num_nodes} nodes, "
                                         f"more than max_nodes={self.max_nodes}")
                 self._terminated = True
-            else:
-                self._owners_and_schemas()
             return -cfg.replan
         ex.dispatch(action)
         return 0.0
