@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import math
-import tempfile
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Callable, Dict, Optional, Sequence, Tuple, Union
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from ..planning import PlanCache, plan_task
-from ..plans.graph import END, START
 from ..sim import Executor, GroundModel, ReplanRepairer, StochasticModel
 from ..task import Task, load_task
 from .observation import ObservationLayout, build_observation

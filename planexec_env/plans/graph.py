@@ -27,7 +27,7 @@ the plan start is ``[0, inf]`` (planners start actions at 0.000). The adaptable 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -193,7 +193,6 @@ def build_plan_graph(task: Task, plan: TimeTriggeredPlan, epsilon: float = 0.001
     kinds, actions, steps, times, partner = [PLAN_START], [-1], [-1], [0.0], [-1]
     conds: List[NodeConditions] = [NodeConditions(0, 0, (), 0, 0, frozenset(), frozenset(),
                                                   frozenset())]
-    invariant: List[Optional[NodeConditions]] = [None]
     for k, step in enumerate(plan.steps):
         action = task.action(step.action, step.args)
         if action.durative:

@@ -42,11 +42,9 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from ..task.expressions import holds
-from .graph import END, INSTANT, PLAN_START, START, PlanGraph
-from .stn import INF, floyd_warshall, weight_matrix
-
-
 from ..task.model import bits_of as _bits_of
+from .graph import END, START, PlanGraph
+from .stn import floyd_warshall, weight_matrix
 
 
 @dataclass

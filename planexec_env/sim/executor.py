@@ -17,13 +17,13 @@ Replanning triggers (paper 000, "Experiment Description"), reported in ``trigger
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Dict, List, Optional, Set
 
 import numpy as np
 
 from ..planning.plan import TimeTriggeredPlan
-from ..plans.graph import END, INSTANT, PLAN_START, START, PlanGraph, build_plan_graph
+from ..plans.graph import INSTANT, START, PlanGraph, build_plan_graph
 from ..plans.orders import OrderProblem, OrderState
 from ..plans.stn import STN
 from ..task.model import Task

@@ -56,7 +56,7 @@ def check_requirements(text: str, file: str) -> None:
 
 
 def _check_balanced(text: str, file: str) -> None:
-    depth, line, opened = 0, 1, []
+    line, opened = 1, []
     in_comment = False
     for ch in text:
         if in_comment:
