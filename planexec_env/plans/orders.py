@@ -93,7 +93,7 @@ class OrderProblem:
         self.add_idx = [idx(b) for b in self.add]
         self.del_idx = [idx(b) for b in self.delete]
         d = floyd_warshall(self.weights)
-        if np.any(np.diag(d) < 0):
+        if np.any(np.diag(d) < -1e-9):
             raise ValueError("the plan's temporal constraints are inconsistent")
         self.pred = [0] * n
         for a in range(1, n):

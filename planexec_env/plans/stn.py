@@ -16,6 +16,8 @@ from typing import Iterable, Tuple
 import numpy as np
 
 INF = float("inf")
+#: Slack for rounding: times are sums of durations and epsilons (34.003 - 34.002 < 0.001).
+TOLERANCE = 1e-9
 
 
 def floyd_warshall(weights: np.ndarray) -> np.ndarray:
@@ -50,7 +52,7 @@ class STN:
     def __init__(self, n: int, constraints: Iterable[Tuple[int, int, float, float]] = ()):
         self.n = n
         self.d = floyd_warshall(weight_matrix(n, constraints))
-        self.consistent = bool(np.all(np.diag(self.d) >= 0))
+        self.consistent = bool(np.all(np.diag(self.d) >= -TOLERANCE))
 
     def copy(self) -> "STN":
         other = STN.__new__(STN)
@@ -61,7 +63,7 @@ class STN:
         d = self.d
         if w >= d[u, v]:
             return self.consistent
-        if w + d[v, u] < 0:
+        if w + d[v, u] < -TOLERANCE:
             self.consistent = False
             return False
         np.minimum(d, d[:, u, None] + w + d[None, v, :], out=d)
@@ -82,8 +84,8 @@ class STN:
 
     def would_be_consistent(self, node: int, time: float) -> bool:
         """Whether ``t(node) = time`` keeps the network consistent (no change made)."""
-        return self.consistent and self.earliest(node) <= time + 1e-9 and \
-            time <= self.latest(node) + 1e-9
+        return self.consistent and self.earliest(node) <= time + TOLERANCE and \
+            time <= self.latest(node) + TOLERANCE
 
     def earliest(self, node: int) -> float:
         return -float(self.d[node, 0])

@@ -239,13 +239,19 @@ class Executor:
         return [n for n in range(1, self.graph.num_nodes) if self.status[n] == EXECUTING]
 
     def next_decision_time(self) -> float:
-        """The next world event, or the earliest start of a due node after now."""
+        """The next world event, or the next earliest start of a due node (in the adaptable
+        POP or in the plan)."""
         t = self.world.next_event_time()
         now = self.relative_now()
-        earliest = -self.stn.d[:, 0]
-        later = self._due_vector() & (earliest > now + TOLERANCE)
-        if later.any():
-            t = min(t, float(earliest[later].min()) + self.offset)
+        # the adaptable POP's earliest starts, and the plan's own (causal links included)
+        for stn, due in ((self.stn, self._due_vector()),
+                         (self.plan_stn, self._due_vector(plan=True))):
+            if not stn.consistent:
+                continue
+            earliest = -stn.d[:, 0]
+            later = due & (earliest > now + TOLERANCE)
+            if later.any():
+                t = min(t, float(earliest[later].min()) + self.offset)
         return t
 
     # --- actions --------------------------------------------------------------------------

@@ -1,0 +1,87 @@
+"""The two dispatchers of paper 000's evaluation, as policies over DispatchEnv.
+
+- :class:`MaxProbabilityPolicy` (RO): after every event, the valid total orders of the
+  adaptable POP from the current belief; dispatch the first node of the order with maximum Q
+  (WAIT when it is an action end or cannot start yet); REPAIR only when no valid order exists.
+- :class:`PlanOrderPolicy` (RP): execute the partially-ordered plan with its causal links:
+  dispatch a node once its plan predecessors are done and its planned time has come; REPAIR on
+  any replanning trigger (an action failed, the next action's conditions are false, a temporal
+  constraint is violated).
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from planexec_env.plans import best_order
+from planexec_env.plans.graph import END
+
+TOLERANCE = 1e-6
+
+
+class MaxProbabilityPolicy:
+    """RO. Args: ``max_seconds`` caps one decision (then it falls back to the plan order);
+    ``threshold``: VALIDNODES' threshold."""
+
+    name = "ro"
+
+    def __init__(self, env, max_seconds: Optional[float] = 2.0, threshold: float = 0.0):
+        self.env = env
+        self.max_seconds = max_seconds
+        self.threshold = threshold
+        self.decisions = 0
+        self.capped = 0
+
+    def reset(self) -> None:
+        self.decisions = self.capped = 0
+
+    def act(self, obs, info: dict) -> int:
+        env = self.env
+        ex = info["symbolic"].executor
+        self.decisions += 1
+        best = best_order(ex.order_problem, ex.order_state(), threshold=self.threshold,
+                          max_seconds=self.max_seconds)
+        if best.order is None:
+            if not best.complete:
+                self.capped += 1
+                return PlanOrderPolicy.next_plan_action(env, ex)
+            return env.REPAIR
+        first = best.first
+        if first is None:  # the goal holds: let executing actions end
+            return env.WAIT
+        if ex.graph.kinds[first] == END:
+            return env.WAIT
+        mask = env.action_masks()
+        return first if first < env.WAIT and mask[first] else env.WAIT
+
+
+class PlanOrderPolicy:
+    """RP: the plan as the planner meant it, replanning on every trigger."""
+
+    name = "rp"
+
+    def __init__(self, env):
+        self.env = env
+
+    def reset(self) -> None:
+        pass
+
+    def act(self, obs, info: dict) -> int:
+        ex = info["symbolic"].executor
+        if info["triggers"]:
+            return self.env.REPAIR
+        return self.next_plan_action(self.env, ex)
+
+    @staticmethod
+    def next_plan_action(env, ex) -> int:
+        """The first node the plan (causal links included) says is due now, else WAIT."""
+        mask = env.action_masks()
+        now = ex.relative_now()
+        due = ex._due_vector(plan=True)
+        earliest = -ex.plan_stn.d[:, 0]
+        for node in np.flatnonzero(due & (earliest <= now + TOLERANCE)):
+            if node < env.WAIT and mask[node]:
+                return int(node)
+        return env.WAIT

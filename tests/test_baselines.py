@@ -1,0 +1,56 @@
+"""RO and RP on the running example: both follow the plan without noise; with the machine
+switched on by an event, RO skips switch_on without replanning while RP replans."""
+
+import numpy as np
+import pytest
+
+import baselines
+from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE
+from planexec_env.envs import make_dispatch_env
+from planexec_env.sim import StochasticModel
+from planexec_env.sim.model import EventModel, parse_literal
+
+
+def run(env, policy, seed=0, max_steps=500):
+    obs, info = env.reset(seed=seed)
+    policy.reset()
+    for _ in range(max_steps):
+        obs, reward, terminated, truncated, info = env.step(policy.act(obs, info))
+        if terminated or truncated:
+            break
+    return info
+
+
+def machine_on_env():
+    model = StochasticModel(events=[EventModel("on", parse_literal("(machine_on ?m)"), 50.0)],
+                            source="test")
+    return make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), stochastic=model)
+
+
+@pytest.mark.parametrize("name", ["ro", "rp"])
+def test_without_noise_both_follow_the_plan(name):
+    env = make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE))
+    info = run(env, baselines.make(name, env))
+    assert info["success"] and info["replans"] == 0
+    assert info["actions_executed"] == len(env.executor.plan)
+
+
+def test_ro_skips_switch_on_when_the_machine_is_already_on():
+    env = machine_on_env()
+    info = run(env, baselines.make("ro", env))
+    assert info["success"] and info["replans"] == 0
+    names = [env.task.actions[e.action].schema for e in env.executor.events
+             if e.kind == "start"]
+    assert "switch_machine_on" not in names
+    assert info["actions_executed"] == len(env.executor.plan) - 1
+
+
+def test_rp_replans_when_the_machine_is_already_on():
+    env = machine_on_env()
+    info = run(env, baselines.make("rp", env))
+    assert info["success"] and info["replans"] >= 1
+
+
+def test_unknown_baseline():
+    with pytest.raises(ValueError, match="unknown baseline"):
+        baselines.make("xx", None)
