@@ -2,7 +2,9 @@
 
 - :class:`MaxProbabilityPolicy` (RO): after every event, the valid total orders of the
   adaptable POP from the current belief; dispatch the first node of the order with maximum Q
-  (WAIT when it is an action end or cannot start yet); REPAIR only when no valid order exists.
+  (WAIT when it is an action end or cannot start yet); REPAIR only when no valid order exists
+  or an executed time has violated the plan's temporal constraints. Orders are searched without skipping pending predecessors (the env's mask requires them
+  done); nodes that are not needed are still left out, as the paper's switch_on example.
 - :class:`PlanOrderPolicy` (RP): execute the partially-ordered plan with its causal links:
   dispatch a node once its plan predecessors are done and its planned time has come; REPAIR on
   any replanning trigger (an action failed, the next action's conditions are false, a temporal
@@ -40,9 +42,13 @@ class MaxProbabilityPolicy:
     def act(self, obs, info: dict) -> int:
         env = self.env
         ex = info["symbolic"].executor
+        if not ex.stn.consistent:  # an executed time broke the plan: no order can follow it
+            return env.REPAIR
         self.decisions += 1
+        # skip=False: DispatchEnv's mask lets a node start only after its predecessors, so
+        # orders that skip a pending predecessor could not be followed
         best = best_order(ex.order_problem, ex.order_state(), threshold=self.threshold,
-                          max_seconds=self.max_seconds)
+                          max_seconds=self.max_seconds, skip=False)
         if best.order is None:
             if not best.complete:
                 self.capped += 1

@@ -84,7 +84,7 @@ def test_no_noise_follows_the_plan(running):
     assert result.complete and result.count >= 1
     assert all(o.q == 1.0 for o in result.orders)
     best = best_order(problem, state)
-    assert best.order == argmax_order(result.orders)
+    assert best.order == argmax_order(result.orders, problem)
     names = [graph.node_name(n) for n in best.order.nodes]
     assert "(switch_machine_on r0 m0)@start" in names  # the machine is off: it is needed
 
@@ -108,7 +108,7 @@ def test_machine_on_skips_switch_on(running):
     assert graph.node_name(best.first) == "(wait_load_at_machine r1 r0 m0)@start"
     assert best.order.q == pytest.approx(0.95)
     assert graph.find("(switch_machine_on r0 m0)@start") not in best.order.nodes
-    assert best.order == argmax_order(generate_plans(problem, state).orders)
+    assert best.order == argmax_order(generate_plans(problem, state).orders, problem)
 
 
 def test_late_action_end_violates_the_plan(running):
@@ -153,7 +153,7 @@ def consistent(n, constraints):
 def oracle(spec, state_spec):
     """Every (order, Q) by checking every permutation of every subset of the open nodes
     against the declarative conditions of the paper's Algorithm 1 (see orders.py)."""
-    kinds, partner, pos, neg, add, delete, goal, cons = spec
+    kinds, partner, pos, neg, add, delete, goal, cons, _ = spec
     props0, rho0, executed, now = state_spec
     n = len(kinds)
     # b < a: every schedule of the POP puts b strictly before a (LP duality: shortest path)
@@ -282,16 +282,16 @@ def random_plans(draw):
         a = draw(st.sampled_from(starts))
         executed = {a: times[a]}
         now = times[a] + float(draw(st.integers(0, 2)))
-    spec = (kinds, partner, pos, neg, add, delete, goal, cons)
+    spec = (kinds, partner, pos, neg, add, delete, goal, cons, times)
     return spec, (props0, rho, executed, now)
 
 
 def build(spec, state_spec):
-    kinds, partner, pos, neg, add, delete, goal, cons = spec
+    kinds, partner, pos, neg, add, delete, goal, cons, times = spec
     props0, rho, executed, now = state_spec
     problem = OrderProblem(np.array(kinds, dtype=np.int8), np.array(partner, dtype=np.int32),
                            list(pos), list(neg), list(add), list(delete), goal, 0,
-                           weights=weight_matrix(len(kinds), cons))
+                           weights=weight_matrix(len(kinds), cons), times=np.array(times))
     return problem, OrderState(props0, np.array(rho, dtype=float), np.zeros(0), dict(executed),
                                now)
 
@@ -309,7 +309,7 @@ def test_enumeration_equals_brute_force(case):
 @given(random_plans())
 def test_best_first_equals_argmax_of_enumeration(case):
     problem, state = build(*case)
-    enumerated = argmax_order(generate_plans(problem, state).orders)
+    enumerated = argmax_order(generate_plans(problem, state).orders, problem)
     best = best_order(problem, state).order
     if enumerated is None:
         assert best is None

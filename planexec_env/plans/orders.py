@@ -28,13 +28,17 @@ Resolved here, where the paper leaves it open (the defaults are the paper's read
   order in the result is checked.
 - Goal. ``S |= G`` and no action left executing.
 - Ties in :func:`best_order`: Q is compared to 10 significant digits (:func:`rank`); among the
-  orders with maximum rank(Q), the lexicographically smallest sequence of node ids, the same
-  rule :func:`argmax_order` applies to an enumeration.
+  orders with maximum rank(Q), the one whose nodes' ranks in the plan's schedule (planned
+  time, then node id) form the lexicographically smallest sequence (:func:`tie_key`), the
+  same rule :func:`argmax_order` applies to an enumeration. Following the schedule matters:
+  by node ids alone, the end of the first action (id 2) would come before the start of a
+  second action planned at the same time (id 3), and the dispatcher would wait for it.
 """
 
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -70,7 +74,9 @@ class OrderProblem:
     snaps: List = None
     goal_num: Tuple = ()
     weights: np.ndarray = None
+    times: Optional[np.ndarray] = None  # planned times: the tie-break follows the schedule
     pred: List[int] = field(init=False)
+    tie_rank: List[int] = field(init=False)
     pos_idx: List[np.ndarray] = field(init=False)
     neg_idx: List[np.ndarray] = field(init=False)
     add_idx: List[np.ndarray] = field(init=False)
@@ -85,6 +91,11 @@ class OrderProblem:
         n = len(self.kinds)
         if self.num_pre is None:
             self.num_pre = [()] * n
+        times = np.zeros(n) if self.times is None else np.asarray(self.times, dtype=float)
+        order = np.lexsort((np.arange(n), times))  # by planned time, then node id
+        self.tie_rank = [0] * n
+        for position, node in enumerate(order):
+            self.tie_rank[int(node)] = position
         if self.weights is None:
             self.weights = weight_matrix(n, ())
         idx = lambda bits: np.array(_bits_of(bits), dtype=np.int64)  # noqa: E731
@@ -134,7 +145,8 @@ class OrderProblem:
                    pos=[x.pos for x in c], neg=[x.neg for x in c], add=[x.add for x in c],
                    delete=[x.delete for x in c], goal_pos=task.goal_pos_bits,
                    goal_neg=task.goal_neg_bits, num_pre=[x.num for x in c],
-                   snaps=list(graph.snaps), goal_num=task.goal_num, weights=w)
+                   snaps=list(graph.snaps), goal_num=task.goal_num, weights=w,
+                   times=graph.times.copy())
 
 
 @dataclass
@@ -224,11 +236,15 @@ class OrderSearch:
         goal_uses_rho: multiply Q by the goal's joint belief (off: the paper's reading).
         order_epsilon: minimum gap between consecutive nodes of F (default 0: only the
             POP's own edges separate nodes).
+        skip: allow choosing a node with open nodes ordered before it, which are then
+            skipped (Algorithm 1, the default). ``False`` keeps to what DispatchEnv's mask
+            allows: every predecessor done first.
     """
 
     def __init__(self, problem: OrderProblem, state: OrderState, threshold: float = 0.0,
                  psi: Optional[Dict[int, Dict[int, float]]] = None, goal_uses_rho: bool = False,
-                 order_epsilon: float = 0.0):
+                 order_epsilon: float = 0.0, skip: bool = True):
+        self.skip = skip
         self.p = problem
         self.state = state
         self.threshold = threshold
@@ -474,6 +490,8 @@ class OrderSearch:
         p = self.p
         skipped = node.open & p.pred[a]
         if skipped:
+            if not self.skip:
+                return None
             if skipped & node.pending:
                 return None  # would skip the end of an executing action
             for b in _bits_of(skipped):
@@ -583,7 +601,8 @@ class OrderSearch:
 
 def generate_plans(problem: OrderProblem, state: OrderState, *, cap: Optional[int] = None,
                    max_seconds: Optional[float] = None, threshold: float = 0.0, psi=None,
-                   goal_uses_rho: bool = False, order_epsilon: float = 0.0) -> OrderSet:
+                   goal_uses_rho: bool = False, order_epsilon: float = 0.0,
+                   skip: bool = True) -> OrderSet:
     """Algorithm 1 (GENERATEPLANS): every valid total order from ``state`` with its Q.
 
     ``cap`` stops the enumeration after that many orders, ``max_seconds`` after that much
@@ -592,7 +611,7 @@ def generate_plans(problem: OrderProblem, state: OrderState, *, cap: Optional[in
     import time
 
     stop_at = None if max_seconds is None else time.perf_counter() + max_seconds
-    search = OrderSearch(problem, state, threshold, psi, goal_uses_rho, order_epsilon)
+    search = OrderSearch(problem, state, threshold, psi, goal_uses_rho, order_epsilon, skip)
     orders: List[Order] = []
     expanded = 0
     complete = True
@@ -629,13 +648,24 @@ def rank(q: float) -> float:
     return round(q, 9 - math.floor(math.log10(q)))
 
 
-def argmax_order(orders: Sequence[Order]) -> Optional[Order]:
+def tie_key(nodes: Sequence[int], problem: Optional["OrderProblem"] = None) -> Tuple[int, ...]:
+    """What ties between orders of equal Q compare: the nodes' ranks in the plan's schedule
+    (planned time, then node id), so that the plan's own order wins; node ids without a
+    problem."""
+    if problem is None:
+        return tuple(nodes)
+    return tuple(problem.tie_rank[n] for n in nodes)
+
+
+def argmax_order(orders: Sequence[Order], problem: Optional["OrderProblem"] = None
+                 ) -> Optional[Order]:
     """Phase 3 over an enumeration: maximum Q (to 10 significant digits, see :func:`rank`),
-    ties to the lexicographically smallest order."""
+    ties to the order whose :func:`tie_key` is lexicographically smallest."""
     best = None
     for o in orders:
         if best is None or rank(o.q) > rank(best.q) or (
-                rank(o.q) == rank(best.q) and o.nodes < best.nodes):
+                rank(o.q) == rank(best.q) and tie_key(o.nodes, problem) <
+                tie_key(best.nodes, problem)):
             best = o
     return best
 
@@ -656,7 +686,7 @@ class BestOrder:
 def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0.0, psi=None,
                goal_uses_rho: bool = False, order_epsilon: float = 0.0,
                max_expansions: Optional[int] = None,
-               max_seconds: Optional[float] = None) -> BestOrder:
+               max_seconds: Optional[float] = None, skip: bool = True) -> BestOrder:
     """The valid order with maximum Q (and so the node to dispatch), by best-first search.
 
     Q only decreases along a path (each factor is at most 1), so expanding search nodes by
@@ -674,7 +704,7 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
     import time
 
     stop_at = None if max_seconds is None else time.perf_counter() + max_seconds
-    search = OrderSearch(problem, state, threshold, psi, goal_uses_rho, order_epsilon)
+    search = OrderSearch(problem, state, threshold, psi, goal_uses_rho, order_epsilon, skip)
     informed = not psi and not goal_uses_rho
 
     def bound(node) -> float:
@@ -685,13 +715,16 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
         h = search.relaxed_bound(node)
         return 0.0 if h == 0.0 else rank(min(node.q, node.q * h * (1.0 + 1e-12)))
 
+    ranks = problem.tie_rank
     root = search.root()
-    heap = [(-bound(root), (), root, -1, 1.0, root)]
+    count = itertools.count()  # unique third field: entries never compare nodes
+    heap = [(-bound(root), (), next(count), root, -1, 1.0, root)]
+    # entries: (-f, tie key of F, counter, parent, last node, its q, evaluated node or None)
     expanded = 0
     while heap:
-        neg_f, seq, parent, a, q, node = heapq.heappop(heap)
+        neg_f, seq, _, parent, a, q, node = heapq.heappop(heap)
         if a == -2:  # a goal re-queued with its goal probability folded in
-            return BestOrder(Order(q, seq), expanded)
+            return BestOrder(Order(q, node.seq), expanded)
         if node is None:
             node = search.child(parent, a, q)
             if node is None:
@@ -700,14 +733,15 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
             if f <= 0.0:
                 continue  # the goal is unreachable from here, even relaxed
             if f < -neg_f:  # queued with the parent's optimistic key: re-queue exactly
-                heapq.heappush(heap, (-f, seq, None, a, q, node))
+                heapq.heappush(heap, (-f, seq, next(count), None, a, q, node))
                 continue
         expanded += 1
         if search.goal(node):
             if goal_uses_rho:
                 final = node.q * search.goal_probability(node)
                 if rank(final) < rank(node.q):  # re-queue with its final probability
-                    heapq.heappush(heap, (-rank(final), seq, node, -2, final, None))
+                    heapq.heappush(heap, (-rank(final), seq, next(count), None, -2, final,
+                                          node))
                     continue
             return BestOrder(Order(node.q, node.seq), expanded)
         if (max_expansions is not None and expanded >= max_expansions) or (
@@ -717,5 +751,5 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
         for q_child, b in search.valid_nodes(node):
             # the parent's f bounds the child's from above: an optimistic key until popped
             key = min(f_node, rank(node.q * q_child))
-            heapq.heappush(heap, (-key, node.seq + (b,), node, b, q_child, None))
+            heapq.heappush(heap, (-key, seq + (ranks[b],), next(count), node, b, q_child, None))
     return BestOrder(None, expanded)
