@@ -1,7 +1,6 @@
 """RO and RP on the running example: both follow the plan without noise; with the machine
 switched on by an event, RO skips switch_on without replanning while RP replans."""
 
-import numpy as np
 import pytest
 
 import baselines
