@@ -10,7 +10,7 @@ before starts, then by plan order.
 
 from __future__ import annotations
 
-from typing import List, Sequence, Tuple
+from typing import List
 
 from ..task.model import GroundAction, SnapAction, Task
 from .plan import PlanStep, TimeTriggeredPlan, round_time
@@ -50,12 +50,6 @@ class _Footprint:
         return bool(self.written & (other.read | other.written) or other.written & self.read)
 
 
-def snaps_interfere(a: GroundAction, sa: SnapAction, b: GroundAction, sb: SnapAction) -> bool:
-    """PDDL2.1 mutex of two happenings (Fox & Long 2003, Def. 12), counting over-all
-    conditions as conditions of both the start and the end happening."""
-    return _Footprint(a, sa).interferes(_Footprint(b, sb))
-
-
 def separate(task: Task, plan: TimeTriggeredPlan, epsilon: float = DEFAULT_EPSILON,
              max_rounds: int = 10_000) -> TimeTriggeredPlan:
     """The plan with mutex happenings at least ``epsilon`` apart (steps only move later)."""
@@ -88,14 +82,3 @@ def separate(task: Task, plan: TimeTriggeredPlan, epsilon: float = DEFAULT_EPSIL
                          "cycle (required concurrency between interfering happenings)")
     return TimeTriggeredPlan(tuple(PlanStep(round_time(t), s.action, s.args, s.duration)
                                    for t, s in zip(starts, steps)))
-
-
-def plan_with_durations(task: Task, steps: Sequence[Tuple[float, str, Sequence[str]]]
-                        ) -> TimeTriggeredPlan:
-    """A plan from ``(start, schema, args)`` triples, durations from the task (lower bound)."""
-    out = []
-    for start, schema, args in steps:
-        action = task.action(schema, args)
-        duration = action.duration_bounds(task.init_values)[0] if action.durative else None
-        out.append(PlanStep(round_time(start), schema, tuple(args), duration))
-    return TimeTriggeredPlan(tuple(out))

@@ -54,7 +54,3 @@ class Belief:
         """The ``P`` part of the state: the propositions believed more likely true than not."""
         packed = np.packbits(self.rho >= 0.5, bitorder="little")
         return int.from_bytes(packed.tobytes(), "little")
-
-    def joint(self, pos: np.ndarray, neg: np.ndarray) -> float:
-        """Joint belief of ``pos`` true and ``neg`` false: prod rho * prod (1 - rho)."""
-        return float(np.prod(self.rho[pos]) * np.prod(1.0 - self.rho[neg]))

@@ -105,14 +105,6 @@ class Executor:
                             + after_start)
         if not self.stn.consistent:
             raise ValueError("the plan's own temporal constraints are inconsistent")
-        self.preds = [0] * n       # adaptable-POP predecessors that must be done first
-        self.plan_preds = [0] * n  # the same in the plan with causal edges
-        for e in self.graph.edges:
-            if e.lb > 0 and e.source != 0:
-                self.plan_preds[e.target] |= 1 << e.source
-                if e.label != "causal":
-                    self.preds[e.target] |= 1 << e.source
-        self._done_bits = 1
         self._active: Dict[int, int] = {}  # ground action -> its start node being executed
         self.triggers = set()
         self._tables()
@@ -303,7 +295,6 @@ class Executor:
             self._active[int(self.graph.actions[node])] = node
         else:
             self.status[node] = DONE
-            self._done_bits |= 1 << node
         self._fix(node, t)
 
     def _fix(self, node: int, t: float) -> None:
@@ -326,7 +317,6 @@ class Executor:
                 if start is not None:  # an action of the current plan
                     end = int(self.graph.partner[start])
                     self.status[start] = self.status[end] = DONE
-                    self._done_bits |= (1 << start) | (1 << end)
                     self._fix(end, self.relative_now())
             elif ev.kind == "failure":
                 self.metrics.failures += 1
@@ -339,7 +329,6 @@ class Executor:
                     start = nodes[-1] if nodes else None
                 if start is not None:
                     self.status[start] = FAILED
-                    self._done_bits &= ~(1 << start)
                     if self.graph.partner[start] >= 0:
                         self.status[self.graph.partner[start]] = FAILED
         self.belief.observe(self.world.props, self.now, touched)
