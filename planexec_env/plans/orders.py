@@ -275,7 +275,7 @@ class OrderSearch:
         self.add_list = [idx.tolist() for idx in problem.add_idx]
         self.del_list = [idx.tolist() for idx in problem.del_idx]
         self.is_end = [k == END for k in problem.kinds]
-        self._relaxed_setup()
+        self._relevant = None  # the relaxation's tables, built on first use
 
     # --- admissible bound for best_order --------------------------------------------------
 
@@ -324,6 +324,8 @@ class OrderSearch:
         only in P or by effects. The bound is ``exp(-LM-cut)`` of that relaxed task (Helmert
         & Domshlak 2009), admissible for the additive costs ``-log q``.
         """
+        if self._relevant is None:
+            self._relaxed_setup()
         rho, one, zero = node.rho, node.one, node.zero
         init: List[int] = []
         assume: Dict[int, float] = {}
