@@ -14,6 +14,7 @@ from planexec_env.plans import (Order, OrderProblem, OrderState, argmax_order, b
 from planexec_env.plans.graph import END, INSTANT, PLAN_START, START
 from planexec_env.plans.stn import INF, weight_matrix
 from test_planning import PAPER_PLAN
+from test_stn import bellman_ford_consistent
 
 EPS = 0.001
 
@@ -135,19 +136,8 @@ def test_cap_flags_an_incomplete_set(running):
 # --- brute-force oracle ----------------------------------------------------------------------
 
 def consistent(n, constraints):
-    """Bellman-Ford negative-cycle detection (independent of planexec's STN code)."""
-    dist = [0.0] * n
-    edges = [(u, v, ub) for u, v, lb, ub in constraints if ub < INF] + \
-            [(v, u, -lb) for u, v, lb, ub in constraints if lb > -INF]
-    for _ in range(n + 1):
-        changed = False
-        for u, v, w in edges:
-            if dist[u] + w < dist[v] - 1e-9:
-                dist[v] = dist[u] + w
-                changed = True
-        if not changed:
-            return True
-    return False
+    """Bellman-Ford (independent of planexec's STN code), with slack for epsilon sums."""
+    return bellman_ford_consistent(n, constraints, tolerance=1e-9)
 
 
 def oracle(spec, state_spec):

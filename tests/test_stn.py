@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from planexec_env.plans.stn import INF, STN, floyd_warshall, weight_matrix
 
 
-def bellman_ford_consistent(n, constraints):
-    """Negative-cycle detection, written from the textbook, no shared code."""
+def bellman_ford_consistent(n, constraints, tolerance=1e-12):
+    """Negative-cycle detection, written from the textbook, no shared code with planexec."""
     edges = []
     for u, v, lb, ub in constraints:
         if ub < INF:
@@ -22,12 +22,12 @@ def bellman_ford_consistent(n, constraints):
     for _ in range(n):
         changed = False
         for u, v, w in edges:
-            if dist[u] + w < dist[v] - 1e-12:
+            if dist[u] + w < dist[v] - tolerance:
                 dist[v] = dist[u] + w
                 changed = True
         if not changed:
             return True
-    return not any(dist[u] + w < dist[v] - 1e-12 for u, v, w in edges)
+    return not any(dist[u] + w < dist[v] - tolerance for u, v, w in edges)
 
 
 constraint = st.tuples(st.integers(0, 5), st.integers(0, 5),
