@@ -2,8 +2,10 @@
 
 - :class:`MaxProbabilityPolicy` (RO): after every event, the valid total orders of the
   adaptable POP from the current belief; dispatch the first node of the order with maximum Q
-  (WAIT when it is an action end or cannot start yet); REPAIR only when no valid order exists
-  or an executed time has violated the plan's temporal constraints. Orders are searched without skipping pending predecessors (the env's mask requires them
+  (WAIT when it is an action end or cannot start yet); REPAIR only when no valid order exists:
+  an action failed (its end never comes), an executed time has violated the plan's temporal
+  constraints, or the search finds none. Ties between orders of equal Q go to the order whose
+  nodes come first by their expected times now (``Executor.tie_rank``). Orders are searched without skipping pending predecessors (the env's mask requires them
   done); nodes that are not needed are still left out, as the paper's switch_on example.
 - :class:`PlanOrderPolicy` (RP): execute the partially-ordered plan with its causal links:
   dispatch a node once its plan predecessors are done and its planned time has come; REPAIR on
@@ -42,13 +44,15 @@ class MaxProbabilityPolicy:
     def act(self, obs, info: dict) -> int:
         env = self.env
         ex = info["symbolic"].executor
-        if not ex.stn.consistent:  # an executed time broke the plan: no order can follow it
+        # a failed action's end never comes, and an executed time that broke the plan's
+        # constraints leaves no order to follow: no valid order exists, so replan
+        if "action_failed" in info["triggers"] or not ex.stn.consistent:
             return env.REPAIR
         self.decisions += 1
         # skip=False: DispatchEnv's mask lets a node start only after its predecessors, so
         # orders that skip a pending predecessor could not be followed
         best = best_order(ex.order_problem, ex.order_state(), threshold=self.threshold,
-                          max_seconds=self.max_seconds, skip=False)
+                          max_seconds=self.max_seconds, skip=False, tie_rank=ex.tie_rank())
         if best.order is None:
             if not best.complete:
                 self.capped += 1

@@ -2,6 +2,9 @@
 
     planexec plan DOMAIN PROBLEM [--planner kairos|lpg] [--time-limit S]
     planexec suite                     # plans and validates every task of the paper suite
+    planexec eval [--policies ro,rp] [--runs N | --full] [--workers K] [--backend local|ray]
+                  [--out DIR]          # the sweep into DIR/results.sqlite, then Table 4a
+    planexec table DIR_OR_FILE         # Table 4a again from a results file
 
 Bad input is reported in one line on stderr with exit code 2, never a traceback.
 """
@@ -64,6 +67,73 @@ def _suite(args) -> int:
     return 1 if failures else 0
 
 
+def _eval(args) -> int:
+    from pathlib import Path
+
+    from training.evaluate import EvalConfig, run_sweep
+    from training.tables import terminal, write_tables
+
+    policies = tuple(p.strip() for p in args.policies.split(",") if p.strip())
+    options = {}
+    if args.ro_max_seconds is not None:
+        options["ro"] = {"max_seconds": args.ro_max_seconds}
+    config = EvalConfig(suite=args.suite, policies=policies,
+                        runs=10 if args.full else args.runs, seed=args.seed,
+                        tasks=tuple(args.tasks.split(",")) if args.tasks else None,
+                        planner=args.planner, plan_time_limit=args.time_limit,
+                        stochastic=args.stochastic, policy_options=options)
+    for name in policies:  # fail before the sweep on an unknown policy
+        import baselines
+
+        if name not in baselines.BASELINES:
+            raise ValueError(f"unknown policy {name!r}; choose from "
+                             f"{', '.join(sorted(baselines.BASELINES))}")
+    out = Path(args.out)
+    results = out / "results.sqlite"
+    keys = len(config.keys())
+    print(f"planexec eval: {keys} episodes ({len(config.entries())} tasks x "
+          f"{len(policies)} policies x {config.runs} runs), config {config.config_hash()}, "
+          f"results in {results}", file=sys.stderr)
+    summary = run_sweep(config, results, workers=args.workers, backend=args.backend,
+                        address=args.address, progress=not args.no_progress)
+    print(f"planexec eval: {summary.ran} episodes run, {summary.already_done} already in the "
+          f"results file, {len(summary.errors)} raised, {summary.seconds:.0f} s",
+          file=sys.stderr)
+    from training.results import ResultsStore
+
+    with ResultsStore(results) as store:
+        rows = store.rows(summary.config_hash)
+    rows = [r for r in rows if r["policy"] in policies and r["run"] < config.runs and
+            r["task"] in {e.name for e in config.entries()}]
+    cells = write_tables(rows, out, policies)
+    print(terminal(cells))
+    print(f"tables: {out / 'table4a.md'}, {out / 'table4a.csv'}, {out / 'table4a.png'}")
+    return 1 if summary.errors else 0
+
+
+def _table(args) -> int:
+    from pathlib import Path
+
+    from training.results import ResultsStore
+    from training.tables import terminal, write_tables
+
+    path = Path(args.results)
+    results = path / "results.sqlite" if path.is_dir() else path
+    if not results.exists():
+        raise ValueError(f"{results}: no such results file")
+    with ResultsStore(results) as store:
+        hashes = store.config_hashes()
+        if not hashes:
+            raise ValueError(f"{results}: no episodes yet")
+        if args.config is None and len(hashes) > 1:
+            raise ValueError(f"{results} holds {len(hashes)} configurations "
+                             f"({', '.join(hashes)}); choose one with --config")
+        rows = store.rows(args.config or hashes[0])
+    out = Path(args.out) if args.out else results.parent
+    print(terminal(write_tables(rows, out)))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="planexec", description=(
         "Robust execution of PDDL2.1 temporal plans as RL environments."))
@@ -78,6 +148,35 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--no-cache", action="store_true", help="bypass the plan cache")
     plan.set_defaults(run=_plan)
     suite.set_defaults(run=_suite)
+
+    ev = sub.add_parser("eval", help="run policies on a suite into a results file, then "
+                                     "print paper 000's Table 4a")
+    ev.add_argument("--suite", default="paper")
+    ev.add_argument("--policies", default="ro,rp", help="comma-separated (default ro,rp)")
+    ev.add_argument("--runs", type=int, default=3, help="runs per task and policy")
+    ev.add_argument("--full", action="store_true", help="the paper's 10 runs per task")
+    ev.add_argument("--tasks", help="comma-separated task names (default: the whole suite)")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--workers", type=int, default=1)
+    ev.add_argument("--backend", choices=["local", "ray"], default="local")
+    ev.add_argument("--address", help="Ray cluster address (default: a local Ray)")
+    ev.add_argument("--out", default="results/paper", metavar="DIR")
+    ev.add_argument("--stochastic", default="default", metavar="TOML",
+                    help="the world's stochastic model (default: the domain's stochastic.toml)")
+    ev.add_argument("--planner", choices=["kairos", "lpg"], default="kairos")
+    ev.add_argument("--time-limit", type=float, default=10.0, metavar="S",
+                    help="planner time limit for the initial plan and every replan")
+    ev.add_argument("--ro-max-seconds", type=float, default=None, metavar="S",
+                    help="cap on one RO decision (default: the policy's, 2 s)")
+    ev.add_argument("--no-progress", action="store_true")
+    ev.set_defaults(run=_eval)
+
+    table = sub.add_parser("table", help="Table 4a from a results file")
+    table.add_argument("results", help="a results.sqlite, or the directory holding it")
+    table.add_argument("--config", help="the configuration hash, when the file has several")
+    table.add_argument("--out", metavar="DIR", help="where to write the tables (default: "
+                                                    "beside the results file)")
+    table.set_defaults(run=_table)
     return parser
 
 
@@ -86,7 +185,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
-    except PlanexecError as e:
+    except (PlanexecError, ValueError) as e:
         print(f"planexec: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

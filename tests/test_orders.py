@@ -306,3 +306,22 @@ def test_best_first_equals_argmax_of_enumeration(case):
     else:
         assert best is not None
         assert best.nodes == enumerated.nodes and best.q == enumerated.q
+
+
+@settings(max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_plans(), st.randoms(use_true_random=False))
+def test_best_first_without_skipping_and_any_tie_ranks_equals_argmax(case, rnd):
+    """skip=False (the env's mask: predecessors first) and a state's own tie ranks (as
+    Executor.tie_rank gives): the A* bound with "done" literals stays admissible, and ties
+    follow the given ranks."""
+    problem, state = build(*case)
+    ranks = list(range(problem.num_nodes))
+    rnd.shuffle(ranks)
+    enumerated = argmax_order(generate_plans(problem, state, skip=False).orders, problem,
+                              tie_rank=ranks)
+    best = best_order(problem, state, skip=False, tie_rank=ranks).order
+    if enumerated is None:
+        assert best is None
+    else:
+        assert best is not None
+        assert best.nodes == enumerated.nodes and best.q == enumerated.q

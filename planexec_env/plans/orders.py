@@ -270,6 +270,7 @@ class OrderSearch:
                 open_ |= 1 << a
         self.root_pending = pending
         self.root_open = open_
+        self._all_nodes = (1 << n) - 2  # every node but the plan start
         self.pos_list = [idx.tolist() for idx in problem.pos_idx]
         self.neg_list = [idx.tolist() for idx in problem.neg_idx]
         self.add_list = [idx.tolist() for idx in problem.add_idx]
@@ -298,6 +299,13 @@ class OrderSearch:
             if p.kinds[a] == START:
                 self._eff_lits[a].append(self._started_base + a)
                 self._pre_lits[int(p.partner[a])].append(self._started_base + a)
+        # without skipping, a node also needs every node the plan orders before it: "done"
+        # literals D + node (otherwise the relaxation leaves out nodes the order cannot)
+        self._done_base = self._started_base + p.num_nodes
+        if not self.skip:
+            for a in range(1, p.num_nodes):
+                self._eff_lits[a].append(self._done_base + a)
+                self._pre_lits[a].extend(self._done_base + b for b in _bits_of(p.pred[a]))
         self._goal_lits = [g + 2 * i for i in _bits_of(p.goal_pos)] + \
             [g + 2 * i + 1 for i in _bits_of(p.goal_neg)]
         self._goal_props = _bits_of(p.goal_pos | p.goal_neg)
@@ -318,7 +326,8 @@ class OrderSearch:
         (1 when nothing is uncertain, 0 when the goal is unreachable even relaxed).
 
         Relaxation: deletes and temporal constraints ignored (an end node still needs its
-        start, or its action executing); a condition literal with belief
+        start, or its action executing; without skipping, a node needs the nodes ordered
+        before it); a condition literal with belief
         in (0, 1) may be "assumed" once at cost ``-log rho`` (the real order pays it at least
         once, and again at every further use before it becomes certain); goal literals hold
         only in P or by effects. The bound is ``exp(-LM-cut)`` of that relaxed task (Helmert
@@ -344,6 +353,9 @@ class OrderSearch:
             init.append(g + 2 * i if node.props >> i & 1 else g + 2 * i + 1)
         for end in _bits_of(node.pending):  # executing actions: their ends may happen
             init.append(self._started_base + int(self.p.partner[end]))
+        if not self.skip:
+            closed = self._all_nodes & ~node.open
+            init.extend(self._done_base + b for b in _bits_of(closed))
         actions = _bits_of(node.open)
         total = 0.0
         costs = dict(assume)
@@ -650,24 +662,27 @@ def rank(q: float) -> float:
     return round(q, 9 - math.floor(math.log10(q)))
 
 
-def tie_key(nodes: Sequence[int], problem: Optional["OrderProblem"] = None) -> Tuple[int, ...]:
-    """What ties between orders of equal Q compare: the nodes' ranks in the plan's schedule
-    (planned time, then node id), so that the plan's own order wins; node ids without a
-    problem."""
-    if problem is None:
+def tie_key(nodes: Sequence[int], problem: Optional["OrderProblem"] = None,
+            tie_rank: Optional[Sequence[int]] = None) -> Tuple[int, ...]:
+    """What ties between orders of equal Q compare: the nodes' ranks (``tie_rank``, by default
+    the plan's schedule: planned time, then node id, so that the plan's own order wins); node
+    ids without either."""
+    ranks = tie_rank if tie_rank is not None else (
+        problem.tie_rank if problem is not None else None)
+    if ranks is None:
         return tuple(nodes)
-    return tuple(problem.tie_rank[n] for n in nodes)
+    return tuple(ranks[n] for n in nodes)
 
 
-def argmax_order(orders: Sequence[Order], problem: Optional["OrderProblem"] = None
-                 ) -> Optional[Order]:
+def argmax_order(orders: Sequence[Order], problem: Optional["OrderProblem"] = None,
+                 tie_rank: Optional[Sequence[int]] = None) -> Optional[Order]:
     """Phase 3 over an enumeration: maximum Q (to 10 significant digits, see :func:`rank`),
     ties to the order whose :func:`tie_key` is lexicographically smallest."""
     best = None
     for o in orders:
         if best is None or rank(o.q) > rank(best.q) or (
-                rank(o.q) == rank(best.q) and tie_key(o.nodes, problem) <
-                tie_key(best.nodes, problem)):
+                rank(o.q) == rank(best.q) and tie_key(o.nodes, problem, tie_rank) <
+                tie_key(best.nodes, problem, tie_rank)):
             best = o
     return best
 
@@ -688,7 +703,8 @@ class BestOrder:
 def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0.0, psi=None,
                goal_uses_rho: bool = False, order_epsilon: float = 0.0,
                max_expansions: Optional[int] = None,
-               max_seconds: Optional[float] = None, skip: bool = True) -> BestOrder:
+               max_seconds: Optional[float] = None, skip: bool = True,
+               tie_rank: Optional[Sequence[int]] = None) -> BestOrder:
     """The valid order with maximum Q (and so the node to dispatch), by best-first search.
 
     Q only decreases along a path (each factor is at most 1), so expanding search nodes by
@@ -702,6 +718,8 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
     parent's f and re-queued with its own when popped). The lexicographic tie-break argument
     holds for f as for Q. Without uncertainty (or with ``psi``/``goal_uses_rho``) f is Q.
     ``max_expansions``/``max_seconds`` stop the search: ``complete`` is then False.
+    ``tie_rank`` replaces the problem's schedule ranks in the tie-break (an executor passes
+    ranks by the nodes' expected times now, see ``Executor.tie_rank``).
     """
     import time
 
@@ -717,7 +735,7 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
         h = search.relaxed_bound(node)
         return 0.0 if h == 0.0 else rank(min(node.q, node.q * h * (1.0 + 1e-12)))
 
-    ranks = problem.tie_rank
+    ranks = problem.tie_rank if tie_rank is None else tie_rank
     root = search.root()
     count = itertools.count()  # unique third field: entries never compare nodes
     heap = [(-bound(root), (), next(count), root, -1, 1.0, root)]

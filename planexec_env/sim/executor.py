@@ -23,7 +23,7 @@ from typing import Dict, List, Optional, Set
 import numpy as np
 
 from ..planning.plan import TimeTriggeredPlan
-from ..plans.graph import INSTANT, START, PlanGraph, build_plan_graph
+from ..plans.graph import END, INSTANT, START, PlanGraph, build_plan_graph
 from ..plans.orders import OrderProblem, OrderState
 from ..plans.stn import STN
 from ..task.model import Task
@@ -226,6 +226,24 @@ class Executor:
         """The current state for the order extractor (paper 000, Phase 2)."""
         return OrderState(self.belief.believed_props(), self.belief.rho.copy(),
                           self.world.values.copy(), dict(self.executed), self.relative_now())
+
+    def tie_rank(self) -> List[int]:
+        """Ranks for the order extractor's tie-break between orders of equal Q: the nodes'
+        expected times from now (the STN's earliest time, not before now), starts before ends
+        at equal times, then the plan's schedule. Late actions thus do not hold back an
+        independent start that an equally probable order dispatches first (paper 000 leaves
+        ties open; the planned schedule alone would wait for every overdue end)."""
+        def compute():
+            problem = self.order_problem
+            if not self.stn.consistent:
+                return problem.tie_rank
+            expected = np.maximum(-self.stn.d[:, 0], self.relative_now())
+            is_end = (self.graph.kinds == END).astype(np.int8)
+            order = np.lexsort((np.asarray(problem.tie_rank), is_end, np.round(expected, 9)))
+            ranks = np.empty(len(order), dtype=np.int64)
+            ranks[order] = np.arange(len(order))
+            return ranks.tolist()
+        return self._cached("tie_rank", compute)
 
     def running_nodes(self) -> List[int]:
         return [n for n in range(1, self.graph.num_nodes) if self.status[n] == EXECUTING]

@@ -1,0 +1,288 @@
+"""Evaluation sweeps: every (task, policy, run) episode of a suite, into a results file.
+
+    sweep = EvalConfig(policies=("ro", "rp"), runs=3)
+    summary = run_sweep(sweep, "results/paper.sqlite", workers=2)
+
+Each episode resets the Robot Delivery env on one suite task with a seed that depends on
+(config seed, task, run) only, so both policies meet the same initial draw, and a re-run of
+a key reproduces it. Rows go to :class:`~training.results.ResultsStore` as episodes end;
+a sweep restarted with the same configuration skips the keys already stored. The
+configuration hash leaves out the policy list, the number of runs and the worker count, so a
+later ``--full`` sweep or another policy adds rows beside the old ones instead of redoing
+them.
+
+Backends: ``local`` (this process with ``workers=1``, else a pool of spawned processes) and
+``ray`` (one actor per worker on the cluster ``ray.init(address=...)`` connects to; a local
+Ray when no address is given).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import sys
+import time
+import zlib
+from dataclasses import asdict, dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Callable, Dict, Iterator, List, Optional, Sequence, Tuple, Union
+
+from .results import ResultsStore
+
+EpisodeKey = Tuple[str, str, int]  # (task, policy, run)
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """What a sweep runs. ``policy_options`` maps a policy name to its keyword arguments
+    (for example ``{"ro": {"max_seconds": 2.0}}``); ``tasks`` restricts the suite to those
+    names (None: all of it)."""
+
+    suite: str = "paper"
+    policies: Tuple[str, ...] = ("ro", "rp")
+    runs: int = 10
+    seed: int = 0
+    tasks: Optional[Tuple[str, ...]] = None
+    stochastic: str = "default"
+    planner: str = "kairos"
+    plan_time_limit: float = 10.0
+    max_steps: int = 2000
+    time_limit: float = 5000.0
+    policy_options: Dict[str, Dict[str, object]] = field(default_factory=dict)
+
+    def hashed_part(self) -> Dict[str, object]:
+        """Everything that changes an episode's outcome (not: policies, runs)."""
+        part = asdict(self)
+        part.pop("policies")
+        part.pop("runs")
+        part["tasks"] = list(self.tasks) if self.tasks else None
+        part["stochastic_sha"] = _file_sha(self._stochastic_path())
+        part["planexec"] = planexec_version()
+        return part
+
+    def config_hash(self) -> str:
+        text = json.dumps(self.hashed_part(), sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def _stochastic_path(self) -> Optional[Path]:
+        if self.stochastic in ("default", None, ""):
+            from planexec_env.domains.delivery import HERE
+
+            return HERE / "stochastic.toml" if self.stochastic == "default" else None
+        return Path(self.stochastic)
+
+    def entries(self):
+        from planexec_env.domains.delivery.suite import load_suite
+
+        entries = load_suite(self.suite)
+        if self.tasks:
+            known = {e.name for e in entries}
+            unknown = [t for t in self.tasks if t not in known]
+            if unknown:
+                raise ValueError(f"suite {self.suite!r} has no task(s) {', '.join(unknown)}")
+            entries = [e for e in entries if e.name in set(self.tasks)]
+        return entries
+
+    def keys(self) -> List[EpisodeKey]:
+        """Every episode, run-major so that a partial sweep covers all tasks evenly."""
+        names = [e.name for e in self.entries()]
+        return [(task, policy, run) for run in range(self.runs) for task in names
+                for policy in self.policies]
+
+
+def _file_sha(path: Optional[Path]) -> Optional[str]:
+    if path is None:
+        return None
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+def planexec_version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("planexec")
+    except Exception:  # running from a checkout that is not installed
+        return "unknown"
+
+
+def versions() -> str:
+    import numpy
+
+    return json.dumps({"planexec": planexec_version(), "python": platform.python_version(),
+                       "numpy": numpy.__version__}, sort_keys=True)
+
+
+def episode_seed(seed: int, task: str, run: int) -> int:
+    """The env seed of an episode: the same for every policy (common random numbers)."""
+    return zlib.crc32(f"{seed}:{task}:{run}".encode()) & 0x7FFFFFFF
+
+
+def make_policy(name: str, env, options: Optional[Dict[str, object]] = None):
+    """A policy by its name in the sweep: a baseline of :mod:`baselines`."""
+    import baselines
+
+    return baselines.make(name, env, **(options or {}))
+
+
+class EpisodeRunner:
+    """Runs episodes of one configuration; one per worker process (the env is reused)."""
+
+    def __init__(self, config: EvalConfig):
+        from planexec_env.envs import make_delivery_env
+
+        self.config = config
+        self.config_hash = config.config_hash()
+        self.entries = {e.name: e for e in config.entries()}
+        self.env = make_delivery_env(config.suite, stochastic=config.stochastic,
+                                     planner=config.planner,
+                                     plan_time_limit=config.plan_time_limit,
+                                     max_steps=config.max_steps, time_limit=config.time_limit)
+        self._policies: Dict[str, object] = {}
+        self._versions = versions()
+
+    def policy(self, name: str):
+        if name not in self._policies:
+            self._policies[name] = make_policy(name, self.env,
+                                               self.config.policy_options.get(name))
+        return self._policies[name]
+
+    def run(self, key: EpisodeKey) -> Dict[str, object]:
+        task, name, run = key
+        policy = self.policy(name)
+        seed = episode_seed(self.config.seed, task, run)
+        began = time.perf_counter()
+        obs, info = self.env.reset(seed=seed, options={"task": task})
+        policy.reset()
+        steps, thinking = 0, 0.0
+        while True:
+            t0 = time.perf_counter()
+            action = policy.act(obs, info)
+            thinking += time.perf_counter() - t0
+            obs, _, terminated, truncated, info = self.env.step(action)
+            steps += 1
+            if terminated or truncated:
+                break
+        entry = self.entries[task]
+        return {"config_hash": self.config_hash, "task": task, "policy": name, "run": run,
+                "seed": seed, "orders": entry.params.get("orders"),
+                "deadlines": int(entry.deadlines), "success": int(bool(info["success"])),
+                "replans": int(info["replans"]), "actions_executed": int(info["actions_executed"]),
+                "failures": int(info["failures"]), "gat": info["gat"], "steps": steps,
+                "failure_reason": info["failure_reason"] or ("" if info["success"] else
+                                                             "truncated" if truncated else ""),
+                "planner_time": float(info["repair_time"]), "policy_time": thinking,
+                "wall_time": time.perf_counter() - began, "versions": self._versions,
+                "finished_at": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+
+
+# --- workers ------------------------------------------------------------------------------
+
+_RUNNER: Optional[EpisodeRunner] = None
+
+
+def _init_worker(config: EvalConfig) -> None:
+    global _RUNNER
+    import warnings
+
+    warnings.filterwarnings("ignore", message="pkg_resources is deprecated")
+    _RUNNER = EpisodeRunner(config)
+
+
+def _run_in_worker(key: EpisodeKey):
+    """(key, row, None) or (key, None, error text): an episode that raised is not stored, so
+    the next resume retries it."""
+    try:
+        return key, _RUNNER.run(key), None
+    except Exception as e:  # reported by the parent, the sweep goes on
+        return key, None, f"{type(e).__name__}: {e}"
+
+
+def _local(config: EvalConfig, keys: Sequence[EpisodeKey], workers: int) -> Iterator:
+    if workers <= 1:
+        _init_worker(config)
+        for key in keys:
+            yield _run_in_worker(key)
+        return
+    import multiprocessing
+
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(workers, initializer=_init_worker, initargs=(config,)) as pool:
+        yield from pool.imap_unordered(_run_in_worker, keys, chunksize=1)
+
+
+def _ray(config: EvalConfig, keys: Sequence[EpisodeKey], workers: int,
+         address: Optional[str]) -> Iterator:
+    try:
+        import ray
+        from ray.util import ActorPool
+    except ImportError:
+        raise RuntimeError("--backend ray needs Ray: pip install 'planexec[ray]'") from None
+    if not ray.is_initialized():
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+
+    @ray.remote(num_cpus=1)
+    class Worker:
+        def __init__(self, cfg):
+            _init_worker(cfg)
+
+        def run(self, key):
+            return _run_in_worker(key)
+
+    count = max(1, workers or int(ray.cluster_resources().get("CPU", 1)))
+    pool = ActorPool([Worker.remote(config) for _ in range(count)])
+    yield from pool.map_unordered(lambda actor, key: actor.run.remote(key), list(keys))
+
+
+# --- the sweep ------------------------------------------------------------------------------
+
+@dataclass
+class SweepSummary:
+    config_hash: str
+    total: int
+    already_done: int
+    ran: int
+    errors: List[Tuple[EpisodeKey, str]]
+    seconds: float
+
+
+def run_sweep(config: EvalConfig, results: Union[str, Path], *, workers: int = 1,
+              backend: str = "local", address: Optional[str] = None, progress: bool = True,
+              on_row: Optional[Callable[[Dict[str, object]], None]] = None) -> SweepSummary:
+    """Run every episode of ``config`` that ``results`` has no row for, storing each as it
+    ends. Returns what was done; episodes that raised are listed in ``errors``."""
+    if backend not in ("local", "ray"):
+        raise ValueError(f"unknown backend {backend!r}; choose local or ray")
+    began = time.perf_counter()
+    digest = config.config_hash()
+    keys = config.keys()
+    with ResultsStore(results) as store:
+        store.save_config(digest, json.dumps(config.hashed_part(), sort_keys=True,
+                                             default=str))
+        done = {k[1:] for k in store.done_keys(digest)}
+        pending = [k for k in keys if k not in done]
+        errors: List[Tuple[EpisodeKey, str]] = []
+        if pending:
+            stream = (_local(config, pending, workers) if backend == "local"
+                      else _ray(config, pending, workers, address))
+            bar = _progress(len(pending), progress)
+            for key, row, error in stream:
+                if error is not None:
+                    errors.append((key, error))
+                    print(f"planexec eval: episode {key} raised {error}", file=sys.stderr)
+                else:
+                    store.add(row)
+                    if on_row is not None:
+                        on_row(row)
+                bar.update(1)
+            bar.close()
+    return SweepSummary(digest, len(keys), len(keys) - len(pending), len(pending) - len(errors),
+                        errors, time.perf_counter() - began)
+
+
+def _progress(total: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="episode", disable=not enabled, dynamic_ncols=True,
+                file=sys.stderr)

@@ -1,0 +1,213 @@
+"""Paper 000's Table 4a from a results file, beside the paper's own numbers, and its plots.
+
+Layout (as in the paper): deadline-free tasks with 2 and with 3 orders, and tasks with
+deadlines; per policy, coverage (share of runs that delivered every order), the average
+number of replans over the successful runs and the average number of actions executed over
+the successful runs (the paper's caption says "across successful tasks" for replans; we use
+the same runs for actions so that the two averages describe the same episodes).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, Iterable, List, Optional, Sequence, Tuple
+
+GROUPS: Tuple[Tuple[str, str, Optional[int]], ...] = (
+    ("df2", "Deadline-free, 2 orders", 2),
+    ("df3", "Deadline-free, 3 orders", 3),
+    ("dl", "With deadlines", None),
+)
+# Table 4a of paper 000: (coverage, average replans, average actions executed)
+PAPER: Dict[Tuple[str, str], Tuple[float, float, float]] = {
+    ("df2", "ro"): (0.98, 0.9, 12.5), ("df3", "ro"): (0.94, 0.9, 17.2),
+    ("df2", "rp"): (0.98, 1.6, 13.7), ("df3", "rp"): (0.97, 2.0, 19.3),
+    ("dl", "ro"): (0.91, 0.7, 17.3), ("dl", "rp"): (0.97, 2.9, 19.6),
+}
+Z95 = 1.959963984540054
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One (group, policy) of the table, with 95% intervals."""
+
+    group: str
+    policy: str
+    runs: int
+    successes: int
+    coverage: float
+    coverage_ci: Tuple[float, float]
+    replans: float
+    replans_ci: float          # half-width
+    actions: float
+    actions_ci: float
+    gat: float
+    paper: Optional[Tuple[float, float, float]]
+
+
+def group_of(row: dict) -> str:
+    if row["deadlines"]:
+        return "dl"
+    return "df2" if int(row["orders"]) <= 2 else "df3"
+
+
+def wilson(successes: int, n: int) -> Tuple[float, float]:
+    """The Wilson score interval of a proportion (95%)."""
+    if n == 0:
+        return (math.nan, math.nan)
+    p = successes / n
+    centre = (p + Z95 ** 2 / (2 * n)) / (1 + Z95 ** 2 / n)
+    half = Z95 * math.sqrt(p * (1 - p) / n + Z95 ** 2 / (4 * n * n)) / (1 + Z95 ** 2 / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def mean_ci(values: Sequence[float]) -> Tuple[float, float]:
+    """Mean and the half-width of its normal-approximation 95% interval."""
+    n = len(values)
+    if n == 0:
+        return (math.nan, math.nan)
+    mean = sum(values) / n
+    if n == 1:
+        return (mean, math.nan)
+    var = sum((v - mean) ** 2 for v in values) / (n - 1)
+    return (mean, Z95 * math.sqrt(var / n))
+
+
+def build_cells(rows: Iterable[dict], policies: Optional[Sequence[str]] = None) -> List[Cell]:
+    by: Dict[Tuple[str, str], List[dict]] = {}
+    for row in rows:
+        by.setdefault((group_of(row), row["policy"]), []).append(row)
+    names = list(policies) if policies else sorted({p for _, p in by})
+    cells = []
+    for group, _, _ in GROUPS:
+        for policy in names:
+            runs = by.get((group, policy), [])
+            if not runs:
+                continue
+            ok = [r for r in runs if r["success"]]
+            replans = mean_ci([r["replans"] for r in ok])
+            actions = mean_ci([r["actions_executed"] for r in ok])
+            gats = [r["gat"] for r in ok if r["gat"] is not None]
+            cells.append(Cell(group, policy, len(runs), len(ok), len(ok) / len(runs),
+                              wilson(len(ok), len(runs)), replans[0], replans[1], actions[0],
+                              actions[1], sum(gats) / len(gats) if gats else math.nan,
+                              PAPER.get((group, policy))))
+    return cells
+
+
+def _fmt(value: float, kind: str) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return f"{value:.0%}" if kind == "coverage" else f"{value:.1f}"
+
+
+def markdown(cells: Sequence[Cell]) -> str:
+    """Table 4a's layout: ours, with the paper's value in parentheses."""
+    lines = ["| Tasks | Policy | Runs | Coverage | Avg. replans | Avg. #actions | Avg. GAT |",
+             "|---|---|---:|---:|---:|---:|---:|"]
+    titles = {g: t for g, t, _ in GROUPS}
+    for c in cells:
+        paper = c.paper or (None, None, None)
+        cov = f"{_fmt(c.coverage, 'coverage')} ({_fmt(paper[0], 'coverage')})"
+        rep = f"{_fmt(c.replans, 'mean')} ({_fmt(paper[1], 'mean')})"
+        act = f"{_fmt(c.actions, 'mean')} ({_fmt(paper[2], 'mean')})"
+        lines.append(f"| {titles[c.group]} | {c.policy.upper()} | {c.runs} | {cov} | {rep} | "
+                     f"{act} | {_fmt(c.gat, 'mean')} |")
+    lines.append("")
+    lines.append("Ours (paper 000's Table 4a in parentheses). Replans, actions and GAT (goal "
+                 "achievement time, simulated time units) are averaged over successful runs.")
+    return "\n".join(lines)
+
+
+def terminal(cells: Sequence[Cell]) -> str:
+    titles = {g: t for g, t, _ in GROUPS}
+    head = (f"{'tasks':<24} {'policy':<7} {'runs':>4}  {'coverage':>15}  {'replans':>11}  "
+            f"{'actions':>13}  {'GAT':>7}")
+    out = [head, "-" * len(head)]
+    for c in cells:
+        paper = c.paper or (None, None, None)
+        out.append(f"{titles[c.group]:<24} {c.policy.upper():<7} {c.runs:>4}  "
+                   f"{_fmt(c.coverage, 'coverage'):>6} ({_fmt(paper[0], 'coverage'):>5})  "
+                   f"{_fmt(c.replans, 'mean'):>4} ({_fmt(paper[1], 'mean'):>4})  "
+                   f"{_fmt(c.actions, 'mean'):>5} ({_fmt(paper[2], 'mean'):>5})  "
+                   f"{_fmt(c.gat, 'mean'):>7}")
+    out.append("ours (paper 000, Table 4a); replans/actions/GAT over successful runs")
+    return "\n".join(out)
+
+
+def write_csv(cells: Sequence[Cell], path: Path) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["group", "policy", "runs", "successes", "coverage", "coverage_lo",
+                         "coverage_hi", "replans", "replans_ci", "actions", "actions_ci",
+                         "gat", "paper_coverage", "paper_replans", "paper_actions"])
+        for c in cells:
+            paper = c.paper or ("", "", "")
+            writer.writerow([c.group, c.policy, c.runs, c.successes, f"{c.coverage:.4f}",
+                             f"{c.coverage_ci[0]:.4f}", f"{c.coverage_ci[1]:.4f}",
+                             f"{c.replans:.4f}", f"{c.replans_ci:.4f}", f"{c.actions:.4f}",
+                             f"{c.actions_ci:.4f}", f"{c.gat:.4f}", *paper])
+
+
+def plot(cells: Sequence[Cell], path: Path) -> None:
+    """Coverage, replans and actions per policy and task group, with 95% intervals, beside
+    the paper's values (hollow markers)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    groups = [g for g, _, _ in GROUPS if any(c.group == g for c in cells)]
+    policies = sorted({c.policy for c in cells})
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    width = 0.8 / max(1, len(policies))
+    for ax, metric, title in zip(axes, ("coverage", "replans", "actions"),
+                                 ("Coverage", "Avg. replans (successful runs)",
+                                  "Avg. actions executed (successful runs)")):
+        for k, policy in enumerate(policies):
+            xs, ys, errs, paper_y = [], [], [], []
+            for i, g in enumerate(groups):
+                cell = next((c for c in cells if c.group == g and c.policy == policy), None)
+                if cell is None:
+                    continue
+                xs.append(i + (k - (len(policies) - 1) / 2) * width)
+                if metric == "coverage":
+                    ys.append(cell.coverage)
+                    errs.append((cell.coverage - cell.coverage_ci[0],
+                                 cell.coverage_ci[1] - cell.coverage))
+                else:
+                    ys.append(getattr(cell, metric))
+                    half = getattr(cell, metric + "_ci")
+                    errs.append((0.0, 0.0) if math.isnan(half) else (half, half))
+                index = ("coverage", "replans", "actions").index(metric)
+                paper_y.append(cell.paper[index] if cell.paper else math.nan)
+            bars = ax.bar(xs, ys, width, yerr=np.array(errs).T if errs else None, capsize=3,
+                          label=policy.upper())
+            ax.scatter(xs, paper_y, marker="D", facecolors="none",
+                       edgecolors=bars.patches[0].get_facecolor() if bars.patches else "k",
+                       zorder=3, s=40, linewidths=1.5)
+        ax.set_xticks(range(len(groups)))
+        ax.set_xticklabels([{"df2": "no deadline\n2 orders", "df3": "no deadline\n3 orders",
+                             "dl": "deadlines"}[g] for g in groups])
+        ax.set_title(title, fontsize=10)
+        if metric == "coverage":
+            ax.set_ylim(0, 1.05)
+    axes[0].legend(loc="lower left", fontsize=8, title="bars: ours\n◇: paper", title_fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_tables(rows: Sequence[dict], out_dir: Path,
+                 policies: Optional[Sequence[str]] = None) -> List[Cell]:
+    """table4a.md, table4a.csv and table4a.png in ``out_dir``; returns the cells."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    cells = build_cells(rows, policies)
+    (out_dir / "table4a.md").write_text(markdown(cells) + "\n")
+    write_csv(cells, out_dir / "table4a.csv")
+    if cells:
+        plot(cells, out_dir / "table4a.png")
+    return cells
