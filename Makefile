@@ -14,10 +14,16 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e ".[test]"
 	touch $(STAMP)
 
-# The main job. At this stage: plan and validate the running example, then the paper suite.
+RUNS    ?= 10
+WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
+
+# The main job: paper 000's Table 4a on the 39-task suite, RO and RP, $(RUNS) runs per task (the paper's count)
+# (about five minutes on 2 cores once installed). Results go to
+# results/paper/results.sqlite as episodes end; a killed run resumes where it stopped.
 run: $(STAMP)
 	$(VENV)/bin/planexec plan $(DOMAIN) $(EXAMPLE)
-	$(VENV)/bin/planexec suite
+	$(VENV)/bin/planexec eval --suite paper --policies ro,rp --runs $(RUNS) \
+		--workers $(WORKERS) --out results/paper
 
 test: $(STAMP)
 	$(PY) -m pytest -q -p no:cacheprovider

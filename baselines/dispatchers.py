@@ -2,9 +2,9 @@
 
 - :class:`MaxProbabilityPolicy` (RO): after every event, the valid total orders of the
   adaptable POP from the current belief; dispatch the first node of the order with maximum Q
-  (WAIT when it is an action end or cannot start yet); REPAIR only when no valid order exists:
-  an action failed (its end never comes), an executed time has violated the plan's temporal
-  constraints, or the search finds none. Ties between orders of equal Q go to the order whose
+  (WAIT when it is an action end or cannot start yet); REPAIR only when no valid order exists
+  (an executed time has violated the plan's temporal constraints, or the search finds none).
+  A failed action's nodes are pending again, so RO retries it when that is the best order. Ties between orders of equal Q go to the order whose
   nodes come first by their expected times now (``Executor.tie_rank``). Orders are searched without skipping pending predecessors (the env's mask requires them
   done); nodes that are not needed are still left out, as the paper's switch_on example.
 - :class:`PlanOrderPolicy` (RP): execute the partially-ordered plan with its causal links:
@@ -44,9 +44,10 @@ class MaxProbabilityPolicy:
     def act(self, obs, info: dict) -> int:
         env = self.env
         ex = info["symbolic"].executor
-        # a failed action's end never comes, and an executed time that broke the plan's
-        # constraints leaves no order to follow: no valid order exists, so replan
-        if "action_failed" in info["triggers"] or not ex.stn.consistent:
+        # an executed time that broke the plan's constraints leaves no order to follow (a
+        # failed action is not a reason by itself: its nodes are pending again, and an order
+        # that retries it may still be the best)
+        if not ex.stn.consistent:
             return env.REPAIR
         self.decisions += 1
         # skip=False: DispatchEnv's mask lets a node start only after its predecessors, so

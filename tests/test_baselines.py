@@ -48,8 +48,39 @@ def test_rp_replans_when_the_machine_is_already_on():
     env = machine_on_env()
     info = run(env, baselines.make("rp", env))
     assert info["success"] and info["replans"] >= 1
+    # switch_on's (not (machine_on m0)) is false when it is due: trigger (2), nothing else
+    assert info["replan_causes"] == {"precondition_false": info["replans"]}
 
 
 def test_unknown_baseline():
     with pytest.raises(ValueError, match="unknown baseline"):
         baselines.make("xx", None)
+
+
+def test_ro_retries_failed_actions_while_rp_replans_on_each_failure():
+    """Moves fail half of the time and nothing else is noisy: a failed move leaves the world
+    as it was, so an order that retries it is valid and RO never replans; RP replans on every
+    failure (trigger 1)."""
+    from planexec_env.sim.model import ActionModel, DurationModel
+
+    model = StochasticModel(actions={"goto_waypoint": ActionModel(0.5, DurationModel())},
+                            source="test")
+    env = make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), stochastic=model)
+    failures = {"ro": 0, "rp": 0}
+    for seed in range(6):
+        for name in ("ro", "rp"):
+            info = run(env, baselines.make(name, env), seed=seed)
+            assert info["success"]
+            failures[name] += info["failures"]
+            if name == "ro":
+                assert info["replans"] == 0
+                assert info["actions_executed"] == len(env.executor.plan) + info["failures"]
+            else:
+                # one replan per failure, but failures while a repair waits for running
+                # actions to end share that repair
+                if info["failures"]:
+                    assert 1 <= info["replans"] <= info["failures"]
+                else:
+                    assert info["replans"] == 0
+                assert set(info["replan_causes"]) <= {"action_failed"}
+    assert failures["ro"] > 0 and failures["rp"] > 0  # the scenario did exercise failures

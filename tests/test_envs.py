@@ -117,6 +117,26 @@ def test_action_failure_trigger():
     assert world.props >> env.task.prop_index["(robot_at r1 wp0)"] & 1
 
 
+def test_a_failed_action_returns_to_pending_and_may_be_retried():
+    model = StochasticModel(actions={"goto_waypoint": ActionModel(1.0, DurationModel())},
+                            source="test")
+    env = running_env(model)
+    env.reset(seed=0)
+    ex = env.executor
+    node = int(np.flatnonzero(env.action_masks()[:env.WAIT])[0])
+    assert env.task.actions[int(ex.graph.actions[node])].schema == "goto_waypoint"
+    obs, reward, terminated, truncated, info = env.step(node)
+    while "action_failed" not in info["triggers"]:
+        obs, reward, terminated, truncated, info = env.step(env.WAIT)
+    end = int(ex.graph.partner[node])
+    assert ex.status[node] == ex.status[end] == 0 and node not in ex.executed
+    assert ex.failed_attempts[node] == 1
+    assert env.action_masks()[node] == 1  # its conditions hold again: it may be retried
+    assert obs["nodes"][node, 7] == 1.0  # the "failed before" feature
+    env.step(node)
+    assert ex.metrics.actions_executed == 2 and ex.status[node] == 1
+
+
 def deadline_problem(tmp_path, deadline):
     path = tmp_path / "deadline.pddl"
     path.write_text(RUNNING_EXAMPLE.read_text().replace(

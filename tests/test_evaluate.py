@@ -1,5 +1,6 @@
 """The evaluation runner (SQLite rows, resume after SIGKILL) and Table 4a's construction."""
 
+import json
 import math
 import os
 import signal
@@ -105,7 +106,8 @@ def _row(task, policy, run, success, replans, actions, orders=2, deadlines=0, ga
     row.update(config_hash="x", task=task, policy=policy, run=run, seed=run, orders=orders,
                deadlines=deadlines, success=success, replans=replans,
                actions_executed=actions, failures=0, gat=gat if success else None, steps=10,
-               failure_reason="" if success else "deadline passed")
+               failure_reason="" if success else "deadline passed",
+               replan_causes=json.dumps({"action_failed": replans}) if replans else "{}")
     return row
 
 
@@ -134,6 +136,8 @@ def test_table_cells_from_a_fixture_results_file(tmp_path):
     ro2, rp2 = cells["df2", "ro"], cells["df2", "rp"]
     assert (ro2.coverage, ro2.replans, ro2.actions) == (1.0, 1.0, 12.0)
     assert (rp2.coverage, rp2.replans, rp2.actions) == (0.5, 3.0, 20.0)  # failed run left out
+    assert dict(ro2.causes) == {"action_failed": 1.0, "precondition_false": 0.0,
+                                "temporal_violation": 0.0, "no_trigger": 0.0}
     assert cells["dl", "ro"].coverage == 0.0 and math.isnan(cells["dl", "ro"].replans)
     assert cells["dl", "rp"].gat == 250.0
     assert cells["df3", "rp"].paper == PAPER["df3", "rp"] == (0.97, 2.0, 19.3)

@@ -11,6 +11,7 @@ import planexec_env  # noqa: F401  (registers the ids)
 from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE
 from planexec_env.envs import make_dispatch_env
 from planexec_env.envs.parallel import DispatchParallelEnv, parallel_env
+from planexec_env.envs.rllib import RLlibObservations
 
 RUNNING = [("running_example", str(DOMAIN_FILE), str(RUNNING_EXAMPLE))]
 
@@ -22,6 +23,7 @@ def running_parallel(**kwargs):
 FACTORIES = {
     "running_example": running_parallel,
     "delivery_task": lambda: parallel_env(task="delivery_deadline_00"),
+    "rllib_layout": lambda: RLlibObservations(running_parallel()),
 }
 
 

@@ -23,14 +23,17 @@ def load_text(tmp_path, text):
     return StochasticModel.load(path, SCHEMAS, PREDICATES)
 
 
-def test_shipped_model_loads():
-    model = StochasticModel.load(HERE / "stochastic.toml", SCHEMAS, PREDICATES)
+@pytest.mark.parametrize("file", ["stochastic.toml", "stochastic_slow.toml"])
+def test_shipped_models_load_with_a_sensing_model_that_matches_their_events(file):
+    model = StochasticModel.load(HERE / file, SCHEMAS, PREDICATES)
     assert model.action("goto_waypoint").failure_probability == 0.03
     assert model.action("localise") == model.defaults
-    assert {e.name for e in model.events} == {"machine_turns_on", "machine_turns_off"}
-    prior = 0.002 / (0.002 + 0.004)  # the two-state chain's stationary probability of "on"
-    assert model.sensing[0].prior == pytest.approx(prior, abs=1e-3)
-    assert model.sensing[0].half_life == pytest.approx(math.log(2) / 0.006, rel=0.01)
+    rates = {e.name: e.rate for e in model.events}
+    assert set(rates) == {"machine_turns_on", "machine_turns_off"}
+    on, off = rates["machine_turns_on"], rates["machine_turns_off"]
+    # the two-state chain: stationary probability of "on", and the rate at which it forgets
+    assert model.sensing[0].prior == pytest.approx(on / (on + off), abs=1e-3)
+    assert model.sensing[0].half_life == pytest.approx(math.log(2) / (on + off), rel=0.01)
 
 
 @pytest.mark.parametrize("text, field", [

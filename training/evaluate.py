@@ -7,9 +7,10 @@ Each episode resets the Robot Delivery env on one suite task with a seed that de
 (config seed, task, run) only, so both policies meet the same initial draw, and a re-run of
 a key reproduces it. Rows go to :class:`~training.results.ResultsStore` as episodes end;
 a sweep restarted with the same configuration skips the keys already stored. The
-configuration hash leaves out the policy list, the number of runs and the worker count, so a
-later ``--full`` sweep or another policy adds rows beside the old ones instead of redoing
-them.
+configuration hash covers the settings, the stochastic model and a digest of the code
+(:func:`code_sha`), and leaves out the policy list, the number of runs and the worker count,
+so a later ``--full`` sweep or another policy adds rows beside the old ones instead of
+redoing them, while rows of other code never mix into a table.
 
 Backends: ``local`` (this process with ``workers=1``, else a pool of spawned processes) and
 ``ray`` (one actor per worker on the cluster ``ray.init(address=...)`` connects to; a local
@@ -60,6 +61,7 @@ class EvalConfig:
         part["tasks"] = list(self.tasks) if self.tasks else None
         part["stochastic_sha"] = _file_sha(self._stochastic_path())
         part["planexec"] = planexec_version()
+        part["code_sha"] = code_sha()
         return part
 
     def config_hash(self) -> str:
@@ -96,6 +98,19 @@ def _file_sha(path: Optional[Path]) -> Optional[str]:
     if path is None:
         return None
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+def code_sha() -> str:
+    """A digest of the packages' sources and data (code, domains, models, suite): results of
+    other code never mix into a table."""
+    root = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256()
+    for package in ("planexec_env", "baselines", "policies", "training"):
+        for path in sorted((root / package).rglob("*")):
+            if path.suffix in (".py", ".pddl", ".toml", ".json") and path.is_file():
+                digest.update(str(path.relative_to(root)).encode())
+                digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def planexec_version() -> str:
@@ -168,7 +183,9 @@ class EpisodeRunner:
         return {"config_hash": self.config_hash, "task": task, "policy": name, "run": run,
                 "seed": seed, "orders": entry.params.get("orders"),
                 "deadlines": int(entry.deadlines), "success": int(bool(info["success"])),
-                "replans": int(info["replans"]), "actions_executed": int(info["actions_executed"]),
+                "replans": int(info["replans"]),
+                "replan_causes": json.dumps(info["replan_causes"], sort_keys=True),
+                "actions_executed": int(info["actions_executed"]),
                 "failures": int(info["failures"]), "gat": info["gat"], "steps": steps,
                 "failure_reason": info["failure_reason"] or ("" if info["success"] else
                                                              "truncated" if truncated else ""),

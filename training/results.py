@@ -22,6 +22,7 @@ COLUMNS: Tuple[Tuple[str, str], ...] = (
     ("deadlines", "INTEGER"),
     ("success", "INTEGER NOT NULL"),
     ("replans", "INTEGER NOT NULL"),
+    ("replan_causes", "TEXT"),        # JSON: replans by trigger (see DispatchEnv's info)
     ("actions_executed", "INTEGER NOT NULL"),
     ("failures", "INTEGER NOT NULL"),
     ("gat", "REAL"),

@@ -10,6 +10,7 @@ the same runs for actions so that the two averages describe the same episodes).
 from __future__ import annotations
 
 import csv
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +46,19 @@ class Cell:
     actions_ci: float
     gat: float
     paper: Optional[Tuple[float, float, float]]
+    causes: Tuple[Tuple[str, float], ...] = ()  # replans per successful run, by trigger
+
+
+CAUSES = (("action_failed", "action failed"), ("precondition_false", "condition false"),
+          ("temporal_violation", "temporal violation"), ("no_trigger", "no valid order"))
+
+
+def _causes(rows: Sequence[dict]) -> Tuple[Tuple[str, float], ...]:
+    totals: Dict[str, int] = {}
+    for r in rows:
+        for cause, count in json.loads(r.get("replan_causes") or "{}").items():
+            totals[cause] = totals.get(cause, 0) + count
+    return tuple((c, totals.get(c, 0) / len(rows) if rows else math.nan) for c, _ in CAUSES)
 
 
 def group_of(row: dict) -> str:
@@ -93,7 +107,7 @@ def build_cells(rows: Iterable[dict], policies: Optional[Sequence[str]] = None) 
             cells.append(Cell(group, policy, len(runs), len(ok), len(ok) / len(runs),
                               wilson(len(ok), len(runs)), replans[0], replans[1], actions[0],
                               actions[1], sum(gats) / len(gats) if gats else math.nan,
-                              PAPER.get((group, policy))))
+                              PAPER.get((group, policy)), _causes(ok)))
     return cells
 
 
@@ -118,6 +132,25 @@ def markdown(cells: Sequence[Cell]) -> str:
     lines.append("")
     lines.append("Ours (paper 000's Table 4a in parentheses). Replans, actions and GAT (goal "
                  "achievement time, simulated time units) are averaged over successful runs.")
+    lines.append("")
+    lines.append(causes_markdown(cells))
+    return "\n".join(lines)
+
+
+def causes_markdown(cells: Sequence[Cell]) -> str:
+    """Replans per successful run by the trigger active at the REPAIR."""
+    titles = {g: t for g, t, _ in GROUPS}
+    lines = ["| Tasks | Policy | " + " | ".join(title for _, title in CAUSES) + " |",
+             "|---|---|" + "---:|" * len(CAUSES)]
+    for c in cells:
+        values = dict(c.causes)
+        lines.append(f"| {titles[c.group]} | {c.policy.upper()} | " +
+                     " | ".join(_fmt(values.get(k, math.nan), "mean") for k, _ in CAUSES) +
+                     " |")
+    lines.append("")
+    lines.append("Replans per successful run by the trigger active when REPAIR came (\"no "
+                 "valid order\": RO found no order to follow without a trigger, e.g. a "
+                 "machine seen off after its switch_on).")
     return "\n".join(lines)
 
 
@@ -134,6 +167,12 @@ def terminal(cells: Sequence[Cell]) -> str:
                    f"{_fmt(c.actions, 'mean'):>5} ({_fmt(paper[2], 'mean'):>5})  "
                    f"{_fmt(c.gat, 'mean'):>7}")
     out.append("ours (paper 000, Table 4a); replans/actions/GAT over successful runs")
+    out.append("")
+    out.append(f"{'replans by cause':<32} " + " ".join(f"{t:>18}" for _, t in CAUSES))
+    for c in cells:
+        values = dict(c.causes)
+        out.append(f"{titles[c.group]:<24} {c.policy.upper():<7} " +
+                   " ".join(f"{_fmt(values.get(k, math.nan), 'mean'):>18}" for k, _ in CAUSES))
     return "\n".join(out)
 
 
@@ -176,8 +215,8 @@ def plot(cells: Sequence[Cell], path: Path) -> None:
                 xs.append(i + (k - (len(policies) - 1) / 2) * width)
                 if metric == "coverage":
                     ys.append(cell.coverage)
-                    errs.append((cell.coverage - cell.coverage_ci[0],
-                                 cell.coverage_ci[1] - cell.coverage))
+                    errs.append((max(0.0, cell.coverage - cell.coverage_ci[0]),
+                                 max(0.0, cell.coverage_ci[1] - cell.coverage)))
                 else:
                     ys.append(getattr(cell, metric))
                     half = getattr(cell, metric + "_ci")

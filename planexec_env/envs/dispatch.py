@@ -89,7 +89,8 @@ class DispatchEnv(gym.Env):
     A Dict of fixed-size float32 Boxes, padded to ``max_nodes``/``max_props``/...:
 
     - ``nodes`` (max_nodes, F): per plan node: present; kind one-hot (start, end, instant);
-      status one-hot (pending, executing, done, failed); action schema one-hot; owner robot
+      status one-hot (pending, executing, done); whether its action failed before (a failed
+      action's nodes return to pending and may be retried); action schema one-hot; owner robot
       one-hot (the action's first parameter, by object order); joint belief of its conditions
       (pending starts only); earliest and latest start minus now, divided by ``time_scale``,
       squashed by tanh; nominal duration / ``time_scale``; the action mask.
@@ -113,7 +114,9 @@ class DispatchEnv(gym.Env):
     ``symbolic`` (a :class:`SymbolicView`: plan graph, belief, world, clock, executing nodes,
     task and the executor, for scripted policies), ``triggers`` (replanning triggers now active), ``invalid_action``,
     ``replans``, ``actions_executed``, ``failures``, ``success``, ``gat`` (goal achievement
-    time), ``failure_reason``, ``repair_time``, ``task``.
+    time), ``failure_reason``, ``repair_time``, ``replan_causes`` (replans by the trigger that
+    was active: ``action_failed``, ``temporal_violation``, ``precondition_false``,
+    ``no_trigger``), ``task``.
 
     ## Arguments
     tasks: ``[(name, domain_file, problem_file)]`` to draw from; generator: ``seed -> (name,
@@ -362,4 +365,5 @@ class DispatchEnv(gym.Env):
                 "actions_executed": m.actions_executed, "failures": m.failures,
                 "success": bool(ex.done), "gat": m.goal_time,
                 "failure_reason": m.failure_reason or self._failure_reason,
-                "repair_time": m.repair_time, "clock": ex.now}
+                "repair_time": m.repair_time, "replan_causes": dict(m.replan_causes),
+                "clock": ex.now}

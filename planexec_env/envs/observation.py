@@ -9,10 +9,10 @@ import numpy as np
 from gymnasium import spaces
 
 from ..plans.graph import END, INSTANT, START
-from ..sim.executor import DONE, EXECUTING, FAILED, PENDING, Executor
+from ..sim.executor import DONE, EXECUTING, PENDING, Executor
 
 NODE_KINDS = (START, END, INSTANT)
-STATUSES = (PENDING, EXECUTING, DONE, FAILED)
+STATUSES = (PENDING, EXECUTING, DONE)
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ class ObservationLayout:
 
     @property
     def node_features(self) -> int:
-        # present, kind (3), status (4), schema one-hot, owner one-hot, probability,
+        # present, kind (3), status (3), failed before, schema one-hot, owner one-hot, probability,
         # earliest-start slack, latest-start slack, duration, mask
         return 1 + 3 + 4 + len(self.schemas) + self.robots + 5
 
@@ -97,6 +97,7 @@ def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
     status = ex.status[:k]
     for j, value in enumerate(STATUSES):
         feats[:k, 4 + j] = status == value
+    feats[:k, 7] = ex.failed_attempts[:k] > 0
     base = 8 + len(L.schemas) + L.robots
     now = ex.relative_now()
     d = ex.stn.d

@@ -4,10 +4,13 @@ It is the engine under the environments (pddlgym-style: the transition logic liv
 env classes only translate it into spaces and rewards). Times in the plan graph are relative
 to the plan's start (``offset``); the clock is absolute.
 
-Replanning triggers (paper 000, "Experiment Description"), reported in ``triggers``:
+Replanning triggers (paper 000, "Experiment Description"), reported in ``triggers`` (those
+raised since the plan was installed):
 
 - ``action_failed``: an action reported failure (drawn failure, false at-end condition, a
-  violated over-all condition, or conditions false in the ground truth at start);
+  violated over-all condition, or conditions false in the ground truth at start). The world
+  undid its start; its nodes return to pending (they may be dispatched again) and trying
+  it revealed whether its conditions hold;
 - ``precondition_false``: a node is due (its plan predecessors are done and its time has
   come) but its conditions are believed false;
 - ``temporal_violation``: an executed time breaks the plan's temporal constraints (an action
@@ -17,7 +20,7 @@ Replanning triggers (paper 000, "Experiment Description"), reported in ``trigger
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Set
 
 import numpy as np
@@ -32,7 +35,8 @@ from .ground import GroundModel
 from .repair import RepairRequest, RepairResult
 from .world import World, WorldEvent
 
-PENDING, EXECUTING, DONE, FAILED = 0, 1, 2, 3
+PENDING, EXECUTING, DONE = 0, 1, 2
+CAUSE_ORDER = ("action_failed", "temporal_violation", "precondition_false")
 STATUS_NAMES = ("pending", "executing", "done", "failed")
 TRIGGERS = ("action_failed", "precondition_false", "temporal_violation")
 TOLERANCE = 1e-6
@@ -46,6 +50,10 @@ class Metrics:
     repair_time: float = 0.0
     goal_time: Optional[float] = None   # goal achievement time (GAT)
     failure_reason: str = ""
+    # why each replan happened: the strongest trigger active when REPAIR came (action_failed,
+    # temporal_violation, precondition_false) or "no_trigger" (a dispatcher that found no way
+    # to go on, e.g. RO with no valid order)
+    replan_causes: Dict[str, int] = field(default_factory=dict)
 
 
 class Executor:
@@ -97,18 +105,40 @@ class Executor:
         self.status = np.full(n, PENDING, dtype=np.int8)
         self.status[0] = DONE
         self.executed: Dict[int, float] = {0: 0.0}
-        after_start = [(0, node, 0.0, math.inf) for node in range(1, n)]
-        self.stn = STN(n, [(e.source, e.target, e.lb, e.ub) for e in self.pop.edges]
-                       + after_start)
-        # the plan with its causal links, for trigger (2): what the plan says is due now
-        self.plan_stn = STN(n, [(e.source, e.target, e.lb, e.ub) for e in self.graph.edges]
-                            + after_start)
+        self.failed_attempts = np.zeros(n, dtype=np.int32)
+        self._new_stns()
         if not self.stn.consistent:
             raise ValueError("the plan's own temporal constraints are inconsistent")
         self._active: Dict[int, int] = {}  # ground action -> its start node being executed
         self.triggers = set()
         self._tables()
         self._version += 1
+
+    def _new_stns(self) -> None:
+        """The STNs of the adaptable POP and of the plan (causal links kept, for trigger 2),
+        with the executed nodes fixed at their times (in the order they happened)."""
+        n = self.graph.num_nodes
+        after_start = [(0, node, 0.0, math.inf) for node in range(1, n)]
+        self.stn = STN(n, [(e.source, e.target, e.lb, e.ub) for e in self.pop.edges]
+                       + after_start)
+        self.plan_stn = STN(n, [(e.source, e.target, e.lb, e.ub) for e in self.graph.edges]
+                            + after_start)
+        for node, t in list(self.executed.items()):
+            if node:
+                self._fix(node, t)
+
+    def _retract(self, start: int) -> None:
+        """A failed action's nodes return to pending: the world undid its start, so the plan
+        may dispatch it again (an order that retries it is valid; paper 000's RO replans
+        only when no valid order exists) or a repair may replace it."""
+        nodes = [start]
+        if self.graph.partner[start] >= 0:
+            nodes.append(int(self.graph.partner[start]))
+        for node in nodes:
+            self.status[node] = PENDING
+            self.executed.pop(node, None)
+            self.failed_attempts[node] += 1
+        self._new_stns()
 
     def _tables(self) -> None:
         """Per-node numpy tables for the hot path (mask, triggers, observation)."""
@@ -286,6 +316,7 @@ class Executor:
 
     def repair(self) -> RepairResult:
         """Calls the repairer from the current state and installs its plan."""
+        cause = next((t for t in CAUSE_ORDER if t in self.triggers), "no_trigger")
         events = []
         if getattr(self.repairer, "needs_idle", True):
             while self.world.running:
@@ -299,6 +330,7 @@ class Executor:
             [(t.time, t.prop, t.value) for t in self.task.tils if t.time > self.now])
         result = self.repairer.repair(request)
         self.metrics.replans += 1
+        self.metrics.replan_causes[cause] = self.metrics.replan_causes.get(cause, 0) + 1
         self.metrics.repair_time += result.compute_time
         if result.ok:
             self._install(result.plan, self.now)
@@ -346,9 +378,9 @@ class Executor:
                              self.offset and self.status[n] in (DONE, EXECUTING)]
                     start = nodes[-1] if nodes else None
                 if start is not None:
-                    self.status[start] = FAILED
-                    if self.graph.partner[start] >= 0:
-                        self.status[self.graph.partner[start]] = FAILED
+                    self._retract(start)
+                # trying reveals whether the action's conditions hold
+                touched |= action.start.pre_pos_bits | action.start.pre_neg_bits
         self.belief.observe(self.world.props, self.now, touched)
         self._version += 1
         now = self.relative_now()
