@@ -55,8 +55,8 @@ def main() -> None:
     args = parser.parse_args()
     out = ROOT / "benchmarks" / "results" / "sensitivity"
     titles = {g: t for g, t, _ in GROUPS}
-    lines = [f"| events (on / off per time unit) | tasks | RO replans | RP replans | "
-             f"RO coverage | RP coverage | " + " | ".join(f"RO {t} / RP" for _, t in CAUSES)
+    lines = ["| events (on / off per time unit) | tasks | RO replans | RP replans | "
+             "RO coverage | RP coverage | " + " | ".join(f"RO {t} / RP" for _, t in CAUSES)
              + " |", "|---|---|---:|---:|---:|---:|" + "---:|" * len(CAUSES)]
     for name, on, off in VARIANTS:
         folder = out / name.replace(" ", "_")

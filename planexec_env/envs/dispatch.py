@@ -112,10 +112,11 @@ class DispatchEnv(gym.Env):
 
     ## Info
     ``symbolic`` (a :class:`SymbolicView`: plan graph, belief, world, clock, executing nodes,
-    task and the executor, for scripted policies), ``triggers`` (replanning triggers now active), ``invalid_action``,
+    task and the executor, for scripted policies), ``triggers`` (replanning triggers raised
+    since the plan was installed), ``invalid_action``,
     ``replans``, ``actions_executed``, ``failures``, ``success``, ``gat`` (goal achievement
-    time), ``failure_reason``, ``repair_time``, ``replan_causes`` (replans by the trigger that
-    was active: ``action_failed``, ``temporal_violation``, ``precondition_false``,
+    time), ``failure_reason``, ``repair_time``, ``replan_causes`` (replans by the trigger raised
+    since the last dispatch: ``action_failed``, ``temporal_violation``, ``precondition_false``,
     ``no_trigger``), ``task``.
 
     ## Arguments

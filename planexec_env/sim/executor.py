@@ -50,9 +50,9 @@ class Metrics:
     repair_time: float = 0.0
     goal_time: Optional[float] = None   # goal achievement time (GAT)
     failure_reason: str = ""
-    # why each replan happened: the strongest trigger active when REPAIR came (action_failed,
-    # temporal_violation, precondition_false) or "no_trigger" (a dispatcher that found no way
-    # to go on, e.g. RO with no valid order)
+    # why each replan happened: the strongest trigger raised since the last dispatch
+    # (action_failed, temporal_violation, precondition_false) or "no_trigger" (a dispatcher
+    # that found no way to go on, e.g. RO with no valid order)
     replan_causes: Dict[str, int] = field(default_factory=dict)
 
 
@@ -111,6 +111,7 @@ class Executor:
             raise ValueError("the plan's own temporal constraints are inconsistent")
         self._active: Dict[int, int] = {}  # ground action -> its start node being executed
         self.triggers = set()
+        self._fresh_triggers: Set[str] = set()  # raised since the last dispatch: a REPAIR's cause
         self._tables()
         self._version += 1
 
@@ -300,6 +301,7 @@ class Executor:
         """Starts the action of ``node`` (must be allowed by :meth:`mask`)."""
         action = int(self.graph.actions[node])
         self.metrics.actions_executed += 1
+        self._fresh_triggers.clear()
         events = self.world.start(action)
         self._record_start(node)
         self._after_events(events)
@@ -316,7 +318,7 @@ class Executor:
 
     def repair(self) -> RepairResult:
         """Calls the repairer from the current state and installs its plan."""
-        cause = next((t for t in CAUSE_ORDER if t in self.triggers), "no_trigger")
+        cause = next((t for t in CAUSE_ORDER if t in self._fresh_triggers), "no_trigger")
         events = []
         if getattr(self.repairer, "needs_idle", True):
             while self.world.running:
@@ -338,6 +340,10 @@ class Executor:
 
     # --- bookkeeping ----------------------------------------------------------------------
 
+    def _raise_trigger(self, name: str) -> None:
+        self.triggers.add(name)
+        self._fresh_triggers.add(name)
+
     def _record_start(self, node: int) -> None:
         t = self.relative_now()
         if self.graph.kinds[node] == START:
@@ -349,7 +355,7 @@ class Executor:
 
     def _fix(self, node: int, t: float) -> None:
         if not self.stn.fix(node, t):
-            self.triggers.add("temporal_violation")
+            self._raise_trigger("temporal_violation")
         self.executed[node] = t
         if self.plan_stn.would_be_consistent(node, t):  # the plan's own view, for trigger 2
             self.plan_stn.fix(node, t)
@@ -370,7 +376,7 @@ class Executor:
                     self._fix(end, self.relative_now())
             elif ev.kind == "failure":
                 self.metrics.failures += 1
-                self.triggers.add("action_failed")
+                self._raise_trigger("action_failed")
                 start = self._active.pop(ev.action, None)
                 if start is None:  # an instantaneous action or a refused start
                     nodes = [n for n, t in self.executed.items()
@@ -386,11 +392,11 @@ class Executor:
         now = self.relative_now()
         pending = self.status == PENDING
         if (pending & (self.stn.d[0, :] < now - TOLERANCE)).any():
-            self.triggers.add("temporal_violation")
+            self._raise_trigger("temporal_violation")
         if self.plan_stn.consistent:
             due = self._due_vector(plan=True) & (-self.plan_stn.d[:, 0] <= now + TOLERANCE)
             if (due & (self.probabilities() <= self.threshold)).any():
-                self.triggers.add("precondition_false")
+                self._raise_trigger("precondition_false")
         if self.world.goal_reached() and not self.world.running:
             self.done = True
             if self.metrics.goal_time is None:
