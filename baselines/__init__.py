@@ -1,19 +1,50 @@
-"""The papers' algorithms as baseline policies; ``baselines.make(name, env)``."""
+"""The papers' algorithms as baseline policies.
+
+``baselines.make(name, env)`` gives the policy bound to an env; ``baselines.spec(name)`` says
+what the policy needs from the env it runs in (its repairer and env settings), so that the
+evaluation runner builds the right env for each baseline and later baselines (other
+repairers) plug in the same way.
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+from typing import Callable, Dict, Optional
+
 from .dispatchers import MaxProbabilityPolicy, PlanOrderPolicy
 
-BASELINES = {"ro": MaxProbabilityPolicy, "rp": PlanOrderPolicy}
+
+@dataclass(frozen=True)
+class BaselineSpec:
+    """A baseline: its policy class, the repairer REPAIR should call (None: the env's default
+    replanner) and keyword arguments for the env it runs in."""
+
+    name: str
+    policy: Callable
+    repairer: Optional[Callable] = None          # () -> Repairer
+    env_kwargs: Dict[str, object] = field(default_factory=dict)
+    description: str = ""
+
+
+BASELINES: Dict[str, BaselineSpec] = {
+    "ro": BaselineSpec("ro", MaxProbabilityPolicy,
+                       description="paper 000: max-probability valid total order (re-ordering)"),
+    "rp": BaselineSpec("rp", PlanOrderPolicy,
+                       description="paper 000: the plan with causal links, replan on a trigger"),
+}
+
+
+def spec(name: str) -> BaselineSpec:
+    try:
+        return BASELINES[name]
+    except KeyError:
+        raise ValueError(f"unknown baseline {name!r}; choose one of {sorted(BASELINES)}") from None
 
 
 def make(name: str, env, **kwargs):
     """A baseline policy bound to ``env`` (the unwrapped DispatchEnv)."""
-    try:
-        cls = BASELINES[name]
-    except KeyError:
-        raise ValueError(f"unknown baseline {name!r}; choose one of {sorted(BASELINES)}") from None
-    return cls(env, **kwargs)
+    return spec(name).policy(env, **kwargs)
 
 
-__all__ = ["BASELINES", "MaxProbabilityPolicy", "PlanOrderPolicy", "make"]
+__all__ = ["BASELINES", "BaselineSpec", "MaxProbabilityPolicy", "PlanOrderPolicy", "make",
+           "spec"]

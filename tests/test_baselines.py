@@ -57,6 +57,14 @@ def test_unknown_baseline():
         baselines.make("xx", None)
 
 
+def test_registry_specs_name_their_policy_and_env_needs():
+    for name in ("ro", "rp"):
+        spec = baselines.spec(name)
+        assert spec.name == name and spec.description
+        assert spec.repairer is None and spec.env_kwargs == {}  # the env's default replanner
+    assert baselines.spec("ro").policy is baselines.MaxProbabilityPolicy
+
+
 def test_ro_retries_failed_actions_while_rp_replans_on_each_failure():
     """Moves fail half of the time and nothing else is noisy: a failed move leaves the world
     as it was, so an order that retries it is valid and RO never replans; RP replans on every

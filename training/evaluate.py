@@ -145,37 +145,53 @@ class EpisodeRunner:
     """Runs episodes of one configuration; one per worker process (the env is reused)."""
 
     def __init__(self, config: EvalConfig):
-        from planexec_env.envs import make_delivery_env
-
         self.config = config
         self.config_hash = config.config_hash()
         self.entries = {e.name: e for e in config.entries()}
-        self.env = make_delivery_env(config.suite, stochastic=config.stochastic,
-                                     planner=config.planner,
-                                     plan_time_limit=config.plan_time_limit,
-                                     max_steps=config.max_steps, time_limit=config.time_limit)
-        self._policies: Dict[str, object] = {}
+        self._envs: Dict[str, object] = {}
+        self._policies: Dict[str, Tuple[object, object]] = {}
         self._versions = versions()
 
+    def _env_for(self, name: str):
+        """The env a baseline runs in: its repairer and env settings (baselines.spec)."""
+        import baselines
+        from planexec_env.envs import make_delivery_env
+
+        spec = baselines.spec(name)
+        key = json.dumps([spec.repairer.__qualname__ if spec.repairer else None,
+                          spec.env_kwargs], sort_keys=True, default=str)
+        if key not in self._envs:
+            c = self.config
+            kwargs = dict(stochastic=c.stochastic, planner=c.planner,
+                          plan_time_limit=c.plan_time_limit, max_steps=c.max_steps,
+                          time_limit=c.time_limit)
+            kwargs.update(spec.env_kwargs)
+            if spec.repairer is not None:
+                kwargs["repairer"] = spec.repairer()
+            self._envs[key] = make_delivery_env(c.suite, **kwargs)
+        return self._envs[key]
+
     def policy(self, name: str):
+        """(policy, env) for a policy name."""
         if name not in self._policies:
-            self._policies[name] = make_policy(name, self.env,
-                                               self.config.policy_options.get(name))
+            env = self._env_for(name)
+            self._policies[name] = (make_policy(name, env,
+                                                self.config.policy_options.get(name)), env)
         return self._policies[name]
 
     def run(self, key: EpisodeKey) -> Dict[str, object]:
         task, name, run = key
-        policy = self.policy(name)
+        policy, env = self.policy(name)
         seed = episode_seed(self.config.seed, task, run)
         began = time.perf_counter()
-        obs, info = self.env.reset(seed=seed, options={"task": task})
+        obs, info = env.reset(seed=seed, options={"task": task})
         policy.reset()
         steps, thinking = 0, 0.0
         while True:
             t0 = time.perf_counter()
             action = policy.act(obs, info)
             thinking += time.perf_counter() - t0
-            obs, _, terminated, truncated, info = self.env.step(action)
+            obs, _, terminated, truncated, info = env.step(action)
             steps += 1
             if terminated or truncated:
                 break
