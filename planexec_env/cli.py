@@ -5,6 +5,9 @@
     planexec eval [--policies ro,rp] [--runs N | --full] [--workers K] [--backend local|ray]
                   [--out DIR]          # the sweep into DIR/results.sqlite, then Table 4a
     planexec table DIR_OR_FILE         # Table 4a again from a results file
+    planexec train [--timesteps N] [--n-envs K] [--multi-agent] [--out DIR]
+                                       # MaskablePPO on generated tasks; eval with
+                                       # planexec eval --policies ro,rp,learned:DIR
 
 Bad input is reported in one line on stderr with exit code 2, never a traceback.
 """
@@ -82,12 +85,10 @@ def _eval(args) -> int:
                         tasks=tuple(args.tasks.split(",")) if args.tasks else None,
                         planner=args.planner, plan_time_limit=args.time_limit,
                         stochastic=args.stochastic, policy_options=options)
-    for name in policies:  # fail before the sweep on an unknown policy
-        import baselines
+    from training.evaluate import check_policy_name
 
-        if name not in baselines.BASELINES:
-            raise ValueError(f"unknown policy {name!r}; choose from "
-                             f"{', '.join(sorted(baselines.BASELINES))}")
+    for name in policies:  # fail before the sweep on an unknown policy
+        check_policy_name(name)
     out = Path(args.out)
     results = out / "results.sqlite"
     keys = len(config.keys())
@@ -109,6 +110,24 @@ def _eval(args) -> int:
     print(terminal(cells))
     print(f"tables: {out / 'table4a.md'}, {out / 'table4a.csv'}, {out / 'table4a.png'}")
     return 1 if summary.errors else 0
+
+
+def _train(args) -> int:
+    from training.train import TrainConfig, train
+
+    if args.env != "planexec/Delivery-v0":
+        raise ValueError(f"--env {args.env}: training tasks come from the Robot Delivery "
+                         f"generator; the only id is planexec/Delivery-v0")
+    if args.algo != "maskable-ppo":
+        raise ValueError(f"--algo {args.algo}: the only algorithm is maskable-ppo")
+    config = TrainConfig(out=args.out, timesteps=args.timesteps, seed=args.seed,
+                         n_envs=args.n_envs, multi_agent=args.multi_agent,
+                         pool_size=args.pool_size, eval_freq=args.eval_freq,
+                         progress=not args.no_progress)
+    train(config)
+    print(f"planexec train: model and config in {args.out}; evaluate with "
+          f"planexec eval --policies ro,rp,learned:{args.out}")
+    return 0
 
 
 def _table(args) -> int:
@@ -170,6 +189,20 @@ def build_parser() -> argparse.ArgumentParser:
                     help="cap on one RO decision (default: the policy's, 2 s)")
     ev.add_argument("--no-progress", action="store_true")
     ev.set_defaults(run=_eval)
+
+    tr = sub.add_parser("train", help="train a learned dispatcher (MaskablePPO)")
+    tr.add_argument("--env", default="planexec/Delivery-v0")
+    tr.add_argument("--algo", default="maskable-ppo")
+    tr.add_argument("--timesteps", type=int, default=50_000)
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--n-envs", type=int, default=1)
+    tr.add_argument("--multi-agent", action="store_true",
+                    help="one parameter-shared policy for every robot (DispatchParallelEnv)")
+    tr.add_argument("--pool-size", type=int, default=48, help="generated training tasks")
+    tr.add_argument("--eval-freq", type=int, default=10_000, metavar="STEPS")
+    tr.add_argument("--out", default="runs/maskable_ppo", metavar="DIR")
+    tr.add_argument("--no-progress", action="store_true")
+    tr.set_defaults(run=_train)
 
     table = sub.add_parser("table", help="Table 4a from a results file")
     table.add_argument("results", help="a results.sqlite, or the directory holding it")

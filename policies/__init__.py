@@ -17,4 +17,11 @@ class Policy(Protocol):
     def act(self, obs: Any, info: dict) -> int: ...
 
 
-__all__ = ["Policy"]
+def load(path):
+    """A learned policy from a run folder or model file (see :mod:`policies.learned`)."""
+    from .learned import load as _load
+
+    return _load(path)
+
+
+__all__ = ["Policy", "load"]

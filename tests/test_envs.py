@@ -267,3 +267,25 @@ def test_repaired_plan_larger_than_max_nodes_ends_the_episode():
     obs, reward, terminated, truncated, info = env.step(env.REPAIR)
     assert terminated and "max_nodes" in info["failure_reason"]
     assert env.observation_space.contains(obs)
+
+
+def test_repair_when_needed_masks_repair_until_a_trigger():
+    model = StochasticModel(actions={"goto_waypoint": ActionModel(1.0, DurationModel())},
+                            source="test")
+    env = make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), stochastic=model,
+                            repair_when="needed", symbolic_info=False)
+    obs, info = env.reset(seed=0)
+    assert "symbolic" not in info
+    mask = env.action_masks()
+    assert mask[env.REPAIR] == 0 and mask[env.WAIT] == 1 and mask[:env.WAIT].any()
+    obs, reward, _, _, info = env.step(env.REPAIR)  # not allowed: a penalised no-op
+    assert info["invalid_action"] and info["replans"] == 0 and reward < 0
+    node = int(np.flatnonzero(env.action_masks()[:env.WAIT])[0])
+    obs, _, _, _, info = env.step(node)
+    while "action_failed" not in info["triggers"]:
+        obs, _, _, _, info = env.step(env.WAIT)
+    assert env.action_masks()[env.REPAIR] == 1  # a trigger since the last dispatch
+    env.step(node)  # dispatching again: the trigger is no longer recent
+    assert env.action_masks()[env.REPAIR] == 0
+    with pytest.raises(ValueError, match="repair_when"):
+        make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), repair_when="sometimes")

@@ -134,11 +134,42 @@ def episode_seed(seed: int, task: str, run: int) -> int:
     return zlib.crc32(f"{seed}:{task}:{run}".encode()) & 0x7FFFFFFF
 
 
+LEARNED = "learned:"
+
+
 def make_policy(name: str, env, options: Optional[Dict[str, object]] = None):
-    """A policy by its name in the sweep: a baseline of :mod:`baselines`."""
+    """A policy by its name in the sweep: a baseline of :mod:`baselines`, or
+    ``learned:PATH`` (a run folder or model file saved by ``planexec train``)."""
+    if name.startswith(LEARNED):
+        return _learned(name).bind(env)
     import baselines
 
     return baselines.make(name, env, **(options or {}))
+
+
+_LOADED: Dict[str, object] = {}
+
+
+def _learned(name: str):
+    if name not in _LOADED:
+        import policies
+
+        _LOADED[name] = policies.load(name[len(LEARNED):])
+    return _LOADED[name]
+
+
+def check_policy_name(name: str) -> None:
+    """Raises ValueError for a name :func:`make_policy` cannot build."""
+    import baselines
+
+    if name.startswith(LEARNED):
+        path = Path(name[len(LEARNED):])
+        model = path / "model.zip" if path.is_dir() else path
+        if not model.exists():
+            raise ValueError(f"policy {name!r}: {model}: no such model file")
+    elif name not in baselines.BASELINES:
+        raise ValueError(f"unknown policy {name!r}; choose from "
+                         f"{', '.join(sorted(baselines.BASELINES))} or learned:PATH")
 
 
 class EpisodeRunner:
@@ -157,7 +188,10 @@ class EpisodeRunner:
         import baselines
         from planexec_env.envs import make_delivery_env
 
-        spec = baselines.spec(name)
+        if name.startswith(LEARNED):  # the layout and settings the model was trained with
+            spec = baselines.BaselineSpec(name, None, env_kwargs=_learned(name).env_kwargs)
+        else:
+            spec = baselines.spec(name)
         key = json.dumps([spec.repairer.__qualname__ if spec.repairer else None,
                           spec.env_kwargs], sort_keys=True, default=str)
         if key not in self._envs:

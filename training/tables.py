@@ -61,6 +61,16 @@ def _causes(rows: Sequence[dict]) -> Tuple[Tuple[str, float], ...]:
     return tuple((c, totals.get(c, 0) / len(rows) if rows else math.nan) for c, _ in CAUSES)
 
 
+def label(policy: str) -> str:
+    """How a policy is named in tables: RO, RP, or the run folder of a learned model."""
+    if policy.startswith("learned:"):
+        path = policy[len("learned:"):].rstrip("/")
+        if path.endswith(".zip"):
+            path = path.rsplit("/", 1)[0]
+        return "learned " + path.rsplit("/", 1)[-1]
+    return policy.upper()
+
+
 def group_of(row: dict) -> str:
     if row["deadlines"]:
         return "dl"
@@ -127,7 +137,7 @@ def markdown(cells: Sequence[Cell]) -> str:
         cov = f"{_fmt(c.coverage, 'coverage')} ({_fmt(paper[0], 'coverage')})"
         rep = f"{_fmt(c.replans, 'mean')} ({_fmt(paper[1], 'mean')})"
         act = f"{_fmt(c.actions, 'mean')} ({_fmt(paper[2], 'mean')})"
-        lines.append(f"| {titles[c.group]} | {c.policy.upper()} | {c.runs} | {cov} | {rep} | "
+        lines.append(f"| {titles[c.group]} | {label(c.policy)} | {c.runs} | {cov} | {rep} | "
                      f"{act} | {_fmt(c.gat, 'mean')} |")
     lines.append("")
     lines.append("Ours (paper 000's Table 4a in parentheses). Replans, actions and GAT (goal "
@@ -144,7 +154,7 @@ def causes_markdown(cells: Sequence[Cell]) -> str:
              "|---|---|" + "---:|" * len(CAUSES)]
     for c in cells:
         values = dict(c.causes)
-        lines.append(f"| {titles[c.group]} | {c.policy.upper()} | " +
+        lines.append(f"| {titles[c.group]} | {label(c.policy)} | " +
                      " | ".join(_fmt(values.get(k, math.nan), "mean") for k, _ in CAUSES) +
                      " |")
     lines.append("")
@@ -156,22 +166,22 @@ def causes_markdown(cells: Sequence[Cell]) -> str:
 
 def terminal(cells: Sequence[Cell]) -> str:
     titles = {g: t for g, t, _ in GROUPS}
-    head = (f"{'tasks':<24} {'policy':<7} {'runs':>4}  {'coverage':>15}  {'replans':>11}  "
+    head = (f"{'tasks':<24} {'policy':<10} {'runs':>4}  {'coverage':>15}  {'replans':>11}  "
             f"{'actions':>13}  {'GAT':>7}")
     out = [head, "-" * len(head)]
     for c in cells:
         paper = c.paper or (None, None, None)
-        out.append(f"{titles[c.group]:<24} {c.policy.upper():<7} {c.runs:>4}  "
+        out.append(f"{titles[c.group]:<24} {label(c.policy):<10} {c.runs:>4}  "
                    f"{_fmt(c.coverage, 'coverage'):>6} ({_fmt(paper[0], 'coverage'):>5})  "
                    f"{_fmt(c.replans, 'mean'):>4} ({_fmt(paper[1], 'mean'):>4})  "
                    f"{_fmt(c.actions, 'mean'):>5} ({_fmt(paper[2], 'mean'):>5})  "
                    f"{_fmt(c.gat, 'mean'):>7}")
     out.append("ours (paper 000, Table 4a); replans/actions/GAT over successful runs")
     out.append("")
-    out.append(f"{'replans by cause':<32} " + " ".join(f"{t:>18}" for _, t in CAUSES))
+    out.append(f"{'replans by cause':<35} " + " ".join(f"{t:>18}" for _, t in CAUSES))
     for c in cells:
         values = dict(c.causes)
-        out.append(f"{titles[c.group]:<24} {c.policy.upper():<7} " +
+        out.append(f"{titles[c.group]:<24} {label(c.policy):<10} " +
                    " ".join(f"{_fmt(values.get(k, math.nan), 'mean'):>18}" for k, _ in CAUSES))
     return "\n".join(out)
 
@@ -224,7 +234,7 @@ def plot(cells: Sequence[Cell], path: Path) -> None:
                 index = ("coverage", "replans", "actions").index(metric)
                 paper_y.append(cell.paper[index] if cell.paper else math.nan)
             bars = ax.bar(xs, ys, width, yerr=np.array(errs).T if errs else None, capsize=3,
-                          label=policy.upper())
+                          label=label(policy))
             ax.scatter(xs, paper_y, marker="D", facecolors="none",
                        edgecolors=bars.patches[0].get_facecolor() if bars.patches else "k",
                        zorder=3, s=40, linewidths=1.5)

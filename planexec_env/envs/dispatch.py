@@ -82,7 +82,10 @@ class DispatchEnv(gym.Env):
     finish and replan). :meth:`action_masks` (np.int8) marks the nodes of the adaptable POP
     that may start now: pending, their interference and duration predecessors done,
     temporally consistent if started now, their conditions' joint belief above ``threshold``,
-    and their action not already executing. WAIT and REPAIR are always valid. An invalid
+    and their action not already executing. WAIT is always valid; REPAIR too, unless
+    ``repair_when="needed"`` (for learning: the planner is called far less often), which
+    allows it only when a replanning trigger was raised since the last dispatch, or when
+    nothing can be dispatched and nothing is executing. An invalid
     action is a no-op with a penalty and ``info["invalid_action"] = True``.
 
     ## Observation Space
@@ -123,10 +126,13 @@ class DispatchEnv(gym.Env):
     tasks: ``[(name, domain_file, problem_file)]`` to draw from; generator: ``seed -> (name,
     domain_file, problem_file)`` instead; stochastic: the TOML model (None: deterministic);
     planner, plan_time_limit: the initial planner; repairer: what REPAIR calls (default:
-    replan with the same planner); max_nodes, max_props, max_fluents, max_deadlines, robots:
-    observation sizes (default: from the tasks); threshold: the mask's belief threshold;
+    replan with the same planner); max_nodes, max_props, max_fluents, max_deadlines, robots,
+    schemas: observation sizes and the schema one-hot's order (default: from the tasks; pass
+    another env's ``layout_kwargs()`` so that one policy serves both); threshold: the mask's belief threshold;
     reward: a RewardConfig; max_steps, time_limit: truncation; render_mode: "ansi" or
-    "rgb_array".
+    "rgb_array"; repair_when: "always" (default) or "needed" (see Action Space);
+    symbolic_info: put the SymbolicView in ``info`` (False for learners: vectorised envs copy
+    or pickle every info, and the view holds the whole executor).
     """
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
@@ -137,9 +143,11 @@ class DispatchEnv(gym.Env):
                  planner: str = "kairos", plan_time_limit: float = 10.0, repairer=None,
                  max_nodes: Optional[int] = None, max_props: Optional[int] = None,
                  max_fluents: Optional[int] = None, max_deadlines: Optional[int] = None,
-                 robots: Optional[int] = None, threshold: float = 0.0,
+                 robots: Optional[int] = None, schemas: Optional[Sequence[str]] = None,
+                 threshold: float = 0.0,
                  reward: Optional[RewardConfig] = None, max_steps: int = 2000,
-                 time_limit: float = 5000.0, render_mode: Optional[str] = None):
+                 time_limit: float = 5000.0, render_mode: Optional[str] = None,
+                 repair_when: str = "always", symbolic_info: bool = True):
         if not tasks and generator is None:
             raise ValueError("give tasks=[(name, domain, problem), ...] or a generator")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -151,6 +159,10 @@ class DispatchEnv(gym.Env):
         self.plan_cache = PlanCache()
         self.repairer = repairer if repairer is not None else ReplanRepairer(
             planner, plan_time_limit, cache=self.plan_cache)
+        if repair_when not in ("always", "needed"):
+            raise ValueError(f"repair_when must be 'always' or 'needed', got {repair_when!r}")
+        self.repair_when = repair_when
+        self.symbolic_info = symbolic_info
         self.threshold = threshold
         self.reward_config = reward or RewardConfig()
         self.max_steps = max_steps
@@ -162,7 +174,8 @@ class DispatchEnv(gym.Env):
         samples = [self._load(d, p) for _, d, p in self.tasks]
         if generator is not None:
             samples.append(self._load(*generator(0)[1:]))
-        self._schemas = sorted({a.schema for t in samples for a in t.actions})
+        self._schemas = list(schemas) if schemas is not None else sorted(
+            {a.schema for t in samples for a in t.actions})
         self._robot_type = "robot"
         robots_seen = max((len(t.objects_of_type(self._robot_type)) for t in samples), default=0)
         plan_nodes = 1 + 2 * max((len(self._initial_plan(t).steps) for t in samples), default=1)
@@ -178,6 +191,12 @@ class DispatchEnv(gym.Env):
         self.action_space = spaces.Discrete(self.max_nodes + 2)
         self.observation_space = self.layout.space()
         self.executor: Optional[Executor] = None
+
+    def layout_kwargs(self) -> dict:
+        """The constructor arguments that fix this env's observation and action spaces."""
+        L = self.layout
+        return {"max_nodes": L.max_nodes, "max_props": L.max_props, "max_fluents": L.max_fluents,
+                "max_deadlines": L.max_deadlines, "robots": L.robots, "schemas": list(L.schemas)}
 
     # --- tasks ----------------------------------------------------------------------------
 
@@ -312,14 +331,20 @@ class DispatchEnv(gym.Env):
         return float(reward), self._terminated, truncated
 
     def action_masks(self) -> np.ndarray:
-        """np.int8 over the action space; WAIT and REPAIR are always 1."""
+        """np.int8 over the action space; WAIT is always 1, REPAIR too unless
+        ``repair_when="needed"`` (see the class docstring)."""
         out = np.zeros(self.max_nodes + 2, dtype=np.int8)
-        if self.executor is not None and not self._terminated:
-            m = self.executor.mask()
+        ex = self.executor
+        if ex is not None and not self._terminated:
+            m = ex.mask()
             k = min(len(m), self.max_nodes)
             out[:k] = m[:k]
         out[self.WAIT] = 1
-        out[self.REPAIR] = 1
+        if self.repair_when == "always" or ex is None or self._terminated:
+            out[self.REPAIR] = 1
+        else:  # "needed": a trigger since the last dispatch, or nothing to dispatch or run
+            out[self.REPAIR] = bool(ex.recent_triggers) or (
+                not out[:self.max_nodes].any() and not ex.world.running)
         return out
 
     def render(self):
@@ -361,10 +386,13 @@ class DispatchEnv(gym.Env):
     def _info(self) -> dict:
         ex = self.executor
         m = ex.metrics
-        return {"symbolic": SymbolicView(ex), "task": self.task_name, "triggers": sorted(ex.triggers),
+        info = {"task": self.task_name, "triggers": sorted(ex.triggers),
                 "invalid_action": self._last_invalid, "replans": m.replans,
                 "actions_executed": m.actions_executed, "failures": m.failures,
                 "success": bool(ex.done), "gat": m.goal_time,
                 "failure_reason": m.failure_reason or self._failure_reason,
                 "repair_time": m.repair_time, "replan_causes": dict(m.replan_causes),
                 "clock": ex.now}
+        if self.symbolic_info:
+            info["symbolic"] = SymbolicView(ex)
+        return info

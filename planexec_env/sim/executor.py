@@ -340,6 +340,11 @@ class Executor:
 
     # --- bookkeeping ----------------------------------------------------------------------
 
+    @property
+    def recent_triggers(self) -> Set[str]:
+        """The triggers raised since the last dispatch (or repair)."""
+        return set(self._fresh_triggers)
+
     def _raise_trigger(self, name: str) -> None:
         self.triggers.add(name)
         self._fresh_triggers.add(name)

@@ -1,0 +1,103 @@
+"""Learned dispatchers: a saved MaskablePPO model as a :class:`~policies.Policy`.
+
+``policies.load("runs/x")`` (the run folder, or its ``model.zip``) reads the model and the
+``config.json`` saved beside it (layout, observation scales, reward and stochastic settings),
+so that an evaluation builds the env the model was trained for (:attr:`LearnedPolicy.env_kwargs`).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Dict, Optional, Union
+
+
+
+class LearnedPolicy:
+    """A MaskablePPO model acting through ``env.step`` with the env's action mask.
+
+    ``bind(env)`` attaches the (unwrapped) DispatchEnv whose masks it reads; ``act`` is then
+    the model's deterministic masked choice. For DispatchParallelEnv, a parameter-shared
+    model acts for every agent (:meth:`act_parallel`).
+    """
+
+    name = "learned"
+
+    def __init__(self, model, config: Optional[dict] = None, path: Optional[str] = None):
+        self.model = model
+        self.config = config or {}
+        self.path = path
+        self.env = None
+
+    @property
+    def env_kwargs(self) -> Dict[str, object]:
+        """The env settings the model was trained with: the layout (observation and action
+        spaces) and when REPAIR is allowed."""
+        kwargs = dict(self.config.get("layout", {}))
+        if "repair_when" in self.config.get("env", {}):
+            kwargs["repair_when"] = self.config["env"]["repair_when"]
+        return kwargs
+
+    @property
+    def multi_agent(self) -> bool:
+        return bool(self.config.get("train", {}).get("multi_agent", False))
+
+    def bind(self, env) -> "LearnedPolicy":
+        if env.observation_space != self.model.observation_space and not self.multi_agent:
+            raise ValueError(f"the env's observation space differs from the model's "
+                             f"({self.path or 'in memory'}); build the env with "
+                             f"policy.env_kwargs")
+        self.env = env
+        return self
+
+    def reset(self) -> None:
+        pass
+
+    def act(self, obs, info: dict) -> int:
+        if self.env is None:
+            raise RuntimeError("bind(env) before act()")
+        mask = self.env.action_masks().astype(bool)
+        if self.multi_agent:  # a shared per-agent model driving the single-agent env
+            raise ValueError("a multi-agent model acts through act_parallel")
+        action, _ = self.model.predict(obs, action_masks=mask, deterministic=True)
+        return int(action)
+
+    def act_parallel(self, observations: dict) -> Dict[str, int]:
+        """Joint action: each agent's own observation and mask through the shared model."""
+        actions = {}
+        for agent, o in observations.items():
+            action, _ = self.model.predict(o["observation"],
+                                           action_masks=o["action_mask"].astype(bool),
+                                           deterministic=True)
+            actions[agent] = int(action)
+        return actions
+
+    def run_parallel_episode(self, penv, task: str, seed: int) -> dict:
+        observations, infos = penv.reset(seed=seed, options={"task": task})
+        invalid = 0
+        info = {}
+        while penv.agents:
+            observations, _, terms, truncs, infos = penv.step(self.act_parallel(observations))
+            info = next(iter(infos.values()))
+            invalid += sum(bool(i.get("invalid_action")) for i in infos.values())
+            if all(terms.values()) or all(truncs.values()):
+                break
+        return {"success": bool(info.get("success")), "replans": info.get("replans", 0),
+                "actions": info.get("actions_executed", 0), "invalid": invalid}
+
+
+def load(path: Union[str, Path]) -> LearnedPolicy:
+    """The learned policy saved in a run folder (``model.zip`` + ``config.json``)."""
+    from sb3_contrib import MaskablePPO
+
+    path = Path(path)
+    folder = path if path.is_dir() else path.parent
+    model_file = path / "model.zip" if path.is_dir() else path
+    if not model_file.exists():
+        raise ValueError(f"{model_file}: no such model file")
+    config_file = folder / "config.json"
+    config = json.loads(config_file.read_text()) if config_file.exists() else {}
+    model = MaskablePPO.load(model_file, device="cpu")
+    return LearnedPolicy(model, config, str(model_file))
+
+

@@ -1,0 +1,294 @@
+"""Training learned dispatchers with sb3-contrib's MaskablePPO.
+
+    config = TrainConfig(timesteps=50_000, n_envs=2, out="runs/ppo")
+    train(config)            # runs/ppo/{model.zip, config.json, eval.csv, curves.png, tb/}
+
+Single-agent: ``MultiInputPolicy`` on DispatchEnv's Dict observation, masks served by
+``DispatchEnv.action_masks`` through the VecEnv (``SubprocVecEnv`` for ``n_envs > 1``).
+Multi-agent (``multi_agent=True``): one parameter-shared policy for every robot of
+DispatchParallelEnv through :class:`training.multiagent.SharedPolicyVecEnv`.
+
+Training tasks come from :func:`training.tasks.training_pool` (generated, never the paper
+suite, which is held out for evaluation), laid out as the suite's env so that the model runs
+on the suite. Every ``eval_freq`` steps the model is evaluated (deterministic, masked) on a
+validation pool beside RO and RP on the same tasks and seeds; the rows go to ``eval.csv``
+and TensorBoard. ``config.json`` records everything needed to rebuild the env: the layout,
+the observation scales, the reward settings and the stochastic model.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+
+
+@dataclass
+class TrainConfig:
+    """A training run. ``ppo`` holds extra MaskablePPO keyword arguments."""
+
+    out: str = "runs/maskable_ppo"
+    timesteps: int = 50_000
+    seed: int = 0
+    n_envs: int = 1
+    multi_agent: bool = False
+    pool_size: int = 48
+    validation_size: int = 6
+    eval_freq: int = 10_000
+    checkpoint_freq: int = 25_000
+    stochastic: str = "default"
+    max_steps: int = 400
+    repair_when: str = "needed"     # DispatchEnv's: REPAIR only after a trigger or when stuck
+    reward: Dict[str, float] = field(default_factory=dict)
+    ppo: Dict[str, object] = field(default_factory=lambda: {
+        "n_steps": 512, "batch_size": 128, "learning_rate": 3e-4, "gamma": 0.995,
+        "ent_coef": 0.01})
+    progress: bool = True
+
+
+def _env_kwargs(config: TrainConfig, layout: dict) -> dict:
+    from planexec_env.domains.delivery import HERE
+    from planexec_env.envs import RewardConfig
+
+    stochastic = HERE / "stochastic.toml" if config.stochastic == "default" else config.stochastic
+    return dict(stochastic=str(stochastic), max_steps=config.max_steps,
+                reward=RewardConfig(**config.reward), repair_when=config.repair_when,
+                symbolic_info=False, **layout)
+
+
+def make_env(tasks, env_kwargs: dict, seed: int, monitor: Optional[str] = None):
+    """One training env (a Monitor-wrapped DispatchEnv), seeded."""
+    from stable_baselines3.common.monitor import Monitor
+
+    from planexec_env.envs import DispatchEnv
+
+    env = DispatchEnv(tasks, **env_kwargs)
+    env.reset(seed=seed)
+    return Monitor(env, filename=monitor)
+
+
+class _EnvFactory:
+    """Picklable env constructor for SubprocVecEnv."""
+
+    def __init__(self, tasks, env_kwargs, seed, monitor):
+        self.tasks, self.env_kwargs, self.seed, self.monitor = tasks, env_kwargs, seed, monitor
+
+    def __call__(self):
+        import warnings
+
+        warnings.filterwarnings("ignore", message="pkg_resources is deprecated")
+        return make_env(self.tasks, self.env_kwargs, self.seed, self.monitor)
+
+
+def evaluate_model(model, tasks, env_kwargs: dict, seeds: Sequence[int],
+                   multi_agent: bool = False) -> Dict[str, float]:
+    """The model's masked deterministic episodes on ``tasks`` x ``seeds``: success rate,
+    replans and actions per successful episode, invalid actions chosen."""
+    from policies.learned import LearnedPolicy
+
+    rows = []
+    if multi_agent:
+        from planexec_env.envs.parallel import DispatchParallelEnv
+
+        penv = DispatchParallelEnv(tasks, **env_kwargs)
+        policy = LearnedPolicy(model, {"train": {"multi_agent": True}})
+        for name, _, _ in tasks:
+            for s in seeds:
+                rows.append(policy.run_parallel_episode(penv, name, s))
+    else:
+        from planexec_env.envs import DispatchEnv
+
+        env = DispatchEnv(tasks, **env_kwargs)
+        policy = LearnedPolicy(model)
+        for name, _, _ in tasks:
+            for s in seeds:
+                rows.append(run_episode(env, policy.bind(env), name, s))
+    return summarise(rows)
+
+
+def run_episode(env, policy, task: str, seed: int) -> dict:
+    obs, info = env.reset(seed=seed, options={"task": task})
+    policy.reset()
+    invalid = 0
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
+        invalid += bool(info["invalid_action"])
+        if terminated or truncated:
+            break
+    return {"success": bool(info["success"]), "replans": info["replans"],
+            "actions": info["actions_executed"], "invalid": invalid}
+
+
+def summarise(rows: List[dict]) -> Dict[str, float]:
+    ok = [r for r in rows if r["success"]]
+    return {"episodes": len(rows), "success": len(ok) / max(1, len(rows)),
+            "replans": float(np.mean([r["replans"] for r in ok])) if ok else float("nan"),
+            "actions": float(np.mean([r["actions"] for r in ok])) if ok else float("nan"),
+            "invalid": int(sum(r["invalid"] for r in rows))}
+
+
+def baseline_scores(tasks, env_kwargs: dict, seeds: Sequence[int]) -> Dict[str, Dict]:
+    import baselines
+    from planexec_env.envs import DispatchEnv
+
+    env = DispatchEnv(tasks, **dict(env_kwargs, repair_when="always", symbolic_info=True))
+    out = {}
+    for name in ("ro", "rp"):
+        policy = baselines.make(name, env)
+        out[name] = summarise([run_episode(env, policy, t, s) for t, _, _ in tasks
+                               for s in seeds])
+    return out
+
+
+def _callbacks(config: TrainConfig, out: Path, validation, env_kwargs, baseline):
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+
+    class EvalVersusBaselines(BaseCallback):
+        """Every eval_freq steps: the model on the validation pool, beside RO and RP."""
+
+        def __init__(self):
+            super().__init__()
+            self.next_eval = config.eval_freq
+            self.path = out / "eval.csv"
+            with open(self.path, "w", newline="") as f:
+                csv.writer(f).writerow(["timesteps", "seconds", "success", "replans",
+                                        "actions", "invalid", "ro_success", "ro_replans",
+                                        "rp_success", "rp_replans"])
+            self.began = time.perf_counter()
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self.next_eval:
+                self.next_eval += config.eval_freq
+                self.evaluate()
+            return True
+
+        def evaluate(self):
+            score = evaluate_model(self.model, validation, env_kwargs, seeds=(0, 1),
+                                   multi_agent=config.multi_agent)
+            for key in ("success", "replans", "actions", "invalid"):
+                self.logger.record(f"eval/{key}", score[key])
+            with open(self.path, "a", newline="") as f:
+                csv.writer(f).writerow([self.num_timesteps,
+                                        round(time.perf_counter() - self.began, 1),
+                                        score["success"], score["replans"], score["actions"],
+                                        score["invalid"], baseline["ro"]["success"],
+                                        baseline["ro"]["replans"], baseline["rp"]["success"],
+                                        baseline["rp"]["replans"]])
+
+        def _on_training_end(self) -> None:
+            self.evaluate()
+
+    class Progress(BaseCallback):
+        def _on_training_start(self) -> None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=config.timesteps, unit="step", disable=not config.progress,
+                            dynamic_ncols=True)
+
+        def _on_step(self) -> bool:
+            self.bar.n = min(self.num_timesteps, config.timesteps)
+            self.bar.refresh()
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    per_env = max(1, config.checkpoint_freq // max(1, config.n_envs))
+    return CallbackList([EvalVersusBaselines(), Progress(),
+                         CheckpointCallback(per_env, str(out / "checkpoints"), "model")])
+
+
+def train(config: TrainConfig, callbacks: Sequence = ()):
+    """Trains, saves ``model.zip`` and ``config.json`` in ``config.out``; returns the model.
+    ``callbacks``: more SB3 callbacks (tests count the invalid actions chosen)."""
+    import torch
+    from sb3_contrib import MaskablePPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from .tasks import suite_layout, training_pool
+
+    if config.n_envs > 1:  # the env processes need the cores more than a small MLP does
+        torch.set_num_threads(1)
+
+    out = Path(config.out)
+    out.mkdir(parents=True, exist_ok=True)
+    layout = suite_layout()
+    pool = training_pool(config.pool_size, seed=config.seed, layout=layout)
+    names = {t[0] for t in pool}
+    validation = [t for t in training_pool(config.validation_size + 4, seed=config.seed + 1000,
+                                           layout=layout) if t[0] not in names]
+    validation = validation[:config.validation_size]
+    env_kwargs = _env_kwargs(config, layout)
+    saved = {"train": asdict(config), "layout": layout,
+             "env": {k: (asdict(v) if k == "reward" else v) for k, v in env_kwargs.items()
+                     if k not in layout},
+             "observation_scales": _scales(), "training_tasks": [t[0] for t in pool],
+             "validation_tasks": [t[0] for t in validation]}
+    (out / "config.json").write_text(json.dumps(saved, indent=2, default=str))
+
+    if config.multi_agent:
+        from .multiagent import SharedPolicyVecEnv
+
+        venv = SharedPolicyVecEnv(pool, env_kwargs, n_envs=config.n_envs, seed=config.seed)
+    else:
+        factories = [_EnvFactory(pool, env_kwargs, config.seed + i,
+                                 str(out / f"monitor_{i}")) for i in range(config.n_envs)]
+        venv = SubprocVecEnv(factories) if config.n_envs > 1 else DummyVecEnv(factories)
+    try:
+        import tensorboard  # noqa: F401
+        tb = str(out / "tb")
+    except ImportError:
+        tb = None
+    model = MaskablePPO("MultiInputPolicy", venv, seed=config.seed, verbose=0,
+                        tensorboard_log=tb, **config.ppo)
+    baseline = baseline_scores(validation, env_kwargs, seeds=(0, 1))
+    callback = _callbacks(config, out, validation, env_kwargs, baseline)
+    callback.callbacks.extend(callbacks)
+    model.learn(config.timesteps, callback=callback)
+    model.save(out / "model.zip")
+    venv.close()
+    plot_curves(out)
+    return model
+
+
+def _scales() -> Dict[str, float]:
+    from planexec_env.envs.observation import ObservationLayout
+
+    fields = ObservationLayout.__dataclass_fields__
+    return {k: fields[k].default for k in ("time_scale", "value_scale")}
+
+
+def plot_curves(out: Path) -> None:
+    """curves.png: validation success and replans against training steps, RO/RP as lines."""
+    path = out / "eval.csv"
+    if not path.exists():
+        return
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = [int(r["timesteps"]) for r in rows]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for ax, key, title in ((axes[0], "success", "validation success rate"),
+                           (axes[1], "replans", "replans per successful episode")):
+        ax.plot(steps, [float(r[key]) for r in rows], marker="o", label="MaskablePPO")
+        for base, style in (("ro", "--"), ("rp", ":")):
+            ax.axhline(float(rows[0][f"{base}_{key}"]), linestyle=style, color="k",
+                       label=base.upper())
+        ax.set_xlabel("training steps")
+        ax.set_title(title, fontsize=10)
+    axes[0].set_ylim(0, 1.05)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "curves.png", dpi=110)
+    plt.close(fig)
