@@ -123,6 +123,7 @@ def _train(args) -> int:
     config = TrainConfig(out=args.out, timesteps=args.timesteps, seed=args.seed,
                          n_envs=args.n_envs, multi_agent=args.multi_agent,
                          pool_size=args.pool_size, eval_freq=args.eval_freq,
+                         reward={} if args.reward_time is None else {"time": args.reward_time},
                          progress=not args.no_progress)
     train(config)
     print(f"planexec train: model and config in {args.out}; evaluate with "
@@ -200,6 +201,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="one parameter-shared policy for every robot (DispatchParallelEnv)")
     tr.add_argument("--pool-size", type=int, default=48, help="generated training tasks")
     tr.add_argument("--eval-freq", type=int, default=10_000, metavar="STEPS")
+    tr.add_argument("--reward-time", type=float, default=None, metavar="R",
+                    help="reward per simulated time unit, negated (default RewardConfig.time)")
     tr.add_argument("--out", default="runs/maskable_ppo", metavar="DIR")
     tr.add_argument("--no-progress", action="store_true")
     tr.set_defaults(run=_train)
