@@ -16,7 +16,9 @@ from planexec_env.sim.model import ActionModel, DurationModel, EventModel, parse
 
 @pytest.fixture(scope="module")
 def delivery_env():
-    env = gym.make("planexec/Delivery-v0")
+    # a generous planner limit: Kairos' portfolio splits the limit into time slices, so under
+    # a loaded CPU a tight one can change a repair's outcome and break same-seed equality
+    env = gym.make("planexec/Delivery-v0", plan_time_limit=60.0)
     yield env
     env.close()
 

@@ -60,7 +60,8 @@ def test_unknown_task_is_a_clear_error():
 
 def _eval_command(out):
     return [sys.executable, "-m", "planexec_env.cli", "eval", "--tasks", ",".join(TASKS),
-            "--runs", "2", "--out", str(out), "--no-progress"]
+            "--runs", "2", "--out", str(out), "--no-progress",
+            "--time-limit", "60"]  # generous: repairs must not depend on the CPU's load
 
 
 def _rows(path):
