@@ -104,6 +104,14 @@ def test_multi_agent_shared_policy_smoke_run(tmp_path):
     assert model.get_env().num_envs == 3  # one slot per robot
     params = np.concatenate([p.detach().numpy().ravel() for p in model.policy.parameters()])
     assert np.isfinite(params).all()
+    # planexec eval plays a multi-agent model in the parallel env
+    name = f"learned:{tmp_path / 'multi'}"
+    summary = run_sweep(EvalConfig(policies=(name,), runs=1, tasks=("delivery_00",)),
+                        tmp_path / "results.sqlite", progress=False)
+    assert (summary.ran, summary.errors) == (1, [])
+    with ResultsStore(tmp_path / "results.sqlite") as store:
+        (row,) = store.rows()
+    assert row["policy"] == name and row["steps"] > 0
 
 
 def test_shared_policy_vec_env_slots_masks_and_episode_ends():

@@ -202,25 +202,41 @@ class EpisodeRunner:
             kwargs.update(spec.env_kwargs)
             if spec.repairer is not None:
                 kwargs["repairer"] = spec.repairer()
-            self._envs[key] = make_delivery_env(c.suite, **kwargs)
+            if name.startswith(LEARNED) and _learned(name).multi_agent:
+                from planexec_env.envs.parallel import parallel_env
+
+                self._envs[key] = parallel_env(suite=c.suite, **kwargs)
+            else:
+                self._envs[key] = make_delivery_env(c.suite, **kwargs)
         return self._envs[key]
 
     def policy(self, name: str):
-        """(policy, env) for a policy name."""
+        """(policy, env) for a policy name; a multi-agent model gets the parallel env."""
         if name not in self._policies:
             env = self._env_for(name)
-            self._policies[name] = (make_policy(name, env,
-                                                self.config.policy_options.get(name)), env)
+            if name.startswith(LEARNED) and _learned(name).multi_agent:
+                policy = _learned(name)
+            else:
+                policy = make_policy(name, env, self.config.policy_options.get(name))
+            self._policies[name] = (policy, env)
         return self._policies[name]
 
-    def run(self, key: EpisodeKey) -> Dict[str, object]:
-        task, name, run = key
-        policy, env = self.policy(name)
-        seed = episode_seed(self.config.seed, task, run)
-        began = time.perf_counter()
+    def _play(self, policy, env, task: str, seed: int):
+        """One episode: (steps, policy seconds, last info, truncated)."""
+        steps, thinking = 0, 0.0
+        if getattr(policy, "multi_agent", False):  # DispatchParallelEnv, shared model
+            observations, infos = env.reset(seed=seed, options={"task": task})
+            info = next(iter(infos.values()))
+            while env.agents:
+                t0 = time.perf_counter()
+                actions = policy.act_parallel(observations)
+                thinking += time.perf_counter() - t0
+                observations, _, terms, truncs, infos = env.step(actions)
+                info = next(iter(infos.values()))
+                steps += 1
+            return steps, thinking, info, bool(truncs and all(truncs.values()))
         obs, info = env.reset(seed=seed, options={"task": task})
         policy.reset()
-        steps, thinking = 0, 0.0
         while True:
             t0 = time.perf_counter()
             action = policy.act(obs, info)
@@ -228,7 +244,14 @@ class EpisodeRunner:
             obs, _, terminated, truncated, info = env.step(action)
             steps += 1
             if terminated or truncated:
-                break
+                return steps, thinking, info, truncated
+
+    def run(self, key: EpisodeKey) -> Dict[str, object]:
+        task, name, run = key
+        policy, env = self.policy(name)
+        seed = episode_seed(self.config.seed, task, run)
+        began = time.perf_counter()
+        steps, thinking, info, truncated = self._play(policy, env, task, seed)
         entry = self.entries[task]
         return {"config_hash": self.config_hash, "task": task, "policy": name, "run": run,
                 "seed": seed, "orders": entry.params.get("orders"),
