@@ -96,7 +96,7 @@ def test_learned_policy_runs_inside_planexec_eval(single_run, tmp_path):
     assert rows[name]["steps"] > 0 and rows[name]["actions_executed"] >= 0
 
 
-def test_multi_agent_shared_policy_smoke_run(tmp_path):
+def test_multi_agent_shared_policy_smoke_run(tmp_path, single_run):
     counter = CountInvalid()
     model = train(small(tmp_path, "multi", multi_agent=True, timesteps=384),
                   callbacks=[counter])
@@ -104,14 +104,16 @@ def test_multi_agent_shared_policy_smoke_run(tmp_path):
     assert model.get_env().num_envs == 3  # one slot per robot
     params = np.concatenate([p.detach().numpy().ravel() for p in model.policy.parameters()])
     assert np.isfinite(params).all()
-    # planexec eval plays a multi-agent model in the parallel env
+    # planexec eval plays a multi-agent model in the parallel env, beside a single-agent
+    # model with the same layout (each gets its own env)
     name = f"learned:{tmp_path / 'multi'}"
-    summary = run_sweep(EvalConfig(policies=(name,), runs=1, tasks=("delivery_00",)),
+    single = f"learned:{single_run[0].out}"
+    summary = run_sweep(EvalConfig(policies=(name, single), runs=1, tasks=("delivery_00",)),
                         tmp_path / "results.sqlite", progress=False)
-    assert (summary.ran, summary.errors) == (1, [])
+    assert (summary.ran, summary.errors) == (2, [])
     with ResultsStore(tmp_path / "results.sqlite") as store:
-        (row,) = store.rows()
-    assert row["policy"] == name and row["steps"] > 0
+        rows = {r["policy"]: r for r in store.rows()}
+    assert set(rows) == {name, single} and rows[name]["steps"] > 0
 
 
 def test_shared_policy_vec_env_slots_masks_and_episode_ends():

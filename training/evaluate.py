@@ -192,8 +192,9 @@ class EpisodeRunner:
             spec = baselines.BaselineSpec(name, None, env_kwargs=_learned(name).env_kwargs)
         else:
             spec = baselines.spec(name)
+        parallel = name.startswith(LEARNED) and _learned(name).multi_agent
         key = json.dumps([spec.repairer.__qualname__ if spec.repairer else None,
-                          spec.env_kwargs], sort_keys=True, default=str)
+                          spec.env_kwargs, parallel], sort_keys=True, default=str)
         if key not in self._envs:
             c = self.config
             kwargs = dict(stochastic=c.stochastic, planner=c.planner,
@@ -202,7 +203,7 @@ class EpisodeRunner:
             kwargs.update(spec.env_kwargs)
             if spec.repairer is not None:
                 kwargs["repairer"] = spec.repairer()
-            if name.startswith(LEARNED) and _learned(name).multi_agent:
+            if parallel:
                 from planexec_env.envs.parallel import parallel_env
 
                 self._envs[key] = parallel_env(suite=c.suite, **kwargs)
