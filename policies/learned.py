@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Dict, Optional, Union
 
 
-
 class LearnedPolicy:
     """A MaskablePPO model acting through ``env.step`` with the env's action mask.
 
@@ -56,9 +55,9 @@ class LearnedPolicy:
     def act(self, obs, info: dict) -> int:
         if self.env is None:
             raise RuntimeError("bind(env) before act()")
-        mask = self.env.action_masks().astype(bool)
         if self.multi_agent:  # a shared per-agent model driving the single-agent env
             raise ValueError("a multi-agent model acts through act_parallel")
+        mask = self.env.action_masks().astype(bool)
         action, _ = self.model.predict(obs, action_masks=mask, deterministic=True)
         return int(action)
 

@@ -8,7 +8,6 @@ with the same configuration, runs only the keys it has no row for.
 from __future__ import annotations
 
 import sqlite3
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, Iterable, List, Optional, Set, Tuple, Union
 
@@ -40,17 +39,6 @@ KEY = ("config_hash", "task", "policy", "run")
 TIMING = ("planner_time", "policy_time", "wall_time", "finished_at")
 
 Key = Tuple[str, str, str, int]
-
-
-@dataclass(frozen=True)
-class Row:
-    """One finished episode, as stored."""
-
-    values: Dict[str, object]
-
-    @property
-    def key(self) -> Key:
-        return tuple(self.values[k] for k in KEY)  # type: ignore[return-value]
 
 
 class ResultsStore:

@@ -37,7 +37,7 @@ from .world import World, WorldEvent
 
 PENDING, EXECUTING, DONE = 0, 1, 2
 CAUSE_ORDER = ("action_failed", "temporal_violation", "precondition_false")
-STATUS_NAMES = ("pending", "executing", "done", "failed")
+STATUS_NAMES = ("pending", "executing", "done")
 TRIGGERS = ("action_failed", "precondition_false", "temporal_violation")
 TOLERANCE = 1e-6
 
