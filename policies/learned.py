@@ -71,19 +71,6 @@ class LearnedPolicy:
             actions[agent] = int(action)
         return actions
 
-    def run_parallel_episode(self, penv, task: str, seed: int) -> dict:
-        observations, infos = penv.reset(seed=seed, options={"task": task})
-        invalid = 0
-        info = {}
-        while penv.agents:
-            observations, _, terms, truncs, infos = penv.step(self.act_parallel(observations))
-            info = next(iter(infos.values()))
-            invalid += sum(bool(i.get("invalid_action")) for i in infos.values())
-            if all(terms.values()) or all(truncs.values()):
-                break
-        return {"success": bool(info.get("success")), "replans": info.get("replans", 0),
-                "actions": info.get("actions_executed", 0), "invalid": invalid}
-
 
 def load(path: Union[str, Path]) -> LearnedPolicy:
     """The learned policy saved in a run folder (``model.zip`` + ``config.json``)."""

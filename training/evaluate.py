@@ -172,6 +172,46 @@ def check_policy_name(name: str) -> None:
                          f"{', '.join(sorted(baselines.BASELINES))} or learned:PATH")
 
 
+@dataclass
+class Episode:
+    """What :func:`play_episode` saw: the last info (the team's, for a parallel env)."""
+
+    steps: int
+    policy_seconds: float
+    info: dict
+    truncated: bool
+    invalid: int  # steps (agent steps, in a parallel env) whose action the mask did not allow
+
+
+def play_episode(policy, env, task: str, seed: int) -> Episode:
+    """One episode of ``policy`` on ``task``: a DispatchEnv policy (``act``), or a shared
+    multi-agent model on a DispatchParallelEnv (``multi_agent`` and ``act_parallel``)."""
+    steps, thinking, invalid = 0, 0.0, 0
+    policy.reset()
+    if getattr(policy, "multi_agent", False):
+        observations, infos = env.reset(seed=seed, options={"task": task})
+        info, truncs = next(iter(infos.values())), {}
+        while env.agents:
+            t0 = time.perf_counter()
+            actions = policy.act_parallel(observations)
+            thinking += time.perf_counter() - t0
+            observations, _, _, truncs, infos = env.step(actions)
+            info = next(iter(infos.values()))
+            invalid += sum(bool(i.get("invalid_action")) for i in infos.values())
+            steps += 1
+        return Episode(steps, thinking, info, bool(truncs and all(truncs.values())), invalid)
+    obs, info = env.reset(seed=seed, options={"task": task})
+    while True:
+        t0 = time.perf_counter()
+        action = policy.act(obs, info)
+        thinking += time.perf_counter() - t0
+        obs, _, terminated, truncated, info = env.step(action)
+        invalid += bool(info["invalid_action"])
+        steps += 1
+        if terminated or truncated:
+            return Episode(steps, thinking, info, truncated, invalid)
+
+
 class EpisodeRunner:
     """Runs episodes of one configuration; one per worker process (the env is reused)."""
 
@@ -222,37 +262,13 @@ class EpisodeRunner:
             self._policies[name] = (policy, env)
         return self._policies[name]
 
-    def _play(self, policy, env, task: str, seed: int):
-        """One episode: (steps, policy seconds, last info, truncated)."""
-        steps, thinking = 0, 0.0
-        if getattr(policy, "multi_agent", False):  # DispatchParallelEnv, shared model
-            observations, infos = env.reset(seed=seed, options={"task": task})
-            info = next(iter(infos.values()))
-            while env.agents:
-                t0 = time.perf_counter()
-                actions = policy.act_parallel(observations)
-                thinking += time.perf_counter() - t0
-                observations, _, terms, truncs, infos = env.step(actions)
-                info = next(iter(infos.values()))
-                steps += 1
-            return steps, thinking, info, bool(truncs and all(truncs.values()))
-        obs, info = env.reset(seed=seed, options={"task": task})
-        policy.reset()
-        while True:
-            t0 = time.perf_counter()
-            action = policy.act(obs, info)
-            thinking += time.perf_counter() - t0
-            obs, _, terminated, truncated, info = env.step(action)
-            steps += 1
-            if terminated or truncated:
-                return steps, thinking, info, truncated
-
     def run(self, key: EpisodeKey) -> Dict[str, object]:
         task, name, run = key
         policy, env = self.policy(name)
         seed = episode_seed(self.config.seed, task, run)
         began = time.perf_counter()
-        steps, thinking, info, truncated = self._play(policy, env, task, seed)
+        episode = play_episode(policy, env, task, seed)
+        info, truncated = episode.info, episode.truncated
         entry = self.entries[task]
         return {"config_hash": self.config_hash, "task": task, "policy": name, "run": run,
                 "seed": seed, "orders": entry.params.get("orders"),
@@ -260,10 +276,11 @@ class EpisodeRunner:
                 "replans": int(info["replans"]),
                 "replan_causes": json.dumps(info["replan_causes"], sort_keys=True),
                 "actions_executed": int(info["actions_executed"]),
-                "failures": int(info["failures"]), "gat": info["gat"], "steps": steps,
+                "failures": int(info["failures"]), "gat": info["gat"], "steps": episode.steps,
                 "failure_reason": info["failure_reason"] or ("" if info["success"] else
                                                              "truncated" if truncated else ""),
-                "planner_time": float(info["repair_time"]), "policy_time": thinking,
+                "planner_time": float(info["repair_time"]),
+                "policy_time": episode.policy_seconds,
                 "wall_time": time.perf_counter() - began, "versions": self._versions,
                 "finished_at": datetime.now(timezone.utc).isoformat(timespec="seconds")}
 

@@ -27,6 +27,8 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
+from .evaluate import Episode, play_episode
+
 
 @dataclass
 class TrainConfig:
@@ -91,45 +93,26 @@ def evaluate_model(model, tasks, env_kwargs: dict, seeds: Sequence[int],
     replans and actions per successful episode, invalid actions chosen."""
     from policies.learned import LearnedPolicy
 
-    rows = []
     if multi_agent:
         from planexec_env.envs.parallel import DispatchParallelEnv
 
-        penv = DispatchParallelEnv(tasks, **env_kwargs)
+        env = DispatchParallelEnv(tasks, **env_kwargs)
         policy = LearnedPolicy(model, {"train": {"multi_agent": True}})
-        for name, _, _ in tasks:
-            for s in seeds:
-                rows.append(policy.run_parallel_episode(penv, name, s))
     else:
         from planexec_env.envs import DispatchEnv
 
         env = DispatchEnv(tasks, **env_kwargs)
-        policy = LearnedPolicy(model)
-        for name, _, _ in tasks:
-            for s in seeds:
-                rows.append(run_episode(env, policy.bind(env), name, s))
-    return summarise(rows)
+        policy = LearnedPolicy(model).bind(env)
+    return summarise([play_episode(policy, env, t, s) for t, _, _ in tasks for s in seeds])
 
 
-def run_episode(env, policy, task: str, seed: int) -> dict:
-    obs, info = env.reset(seed=seed, options={"task": task})
-    policy.reset()
-    invalid = 0
-    while True:
-        obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
-        invalid += bool(info["invalid_action"])
-        if terminated or truncated:
-            break
-    return {"success": bool(info["success"]), "replans": info["replans"],
-            "actions": info["actions_executed"], "invalid": invalid}
-
-
-def summarise(rows: List[dict]) -> Dict[str, float]:
-    ok = [r for r in rows if r["success"]]
-    return {"episodes": len(rows), "success": len(ok) / max(1, len(rows)),
-            "replans": float(np.mean([r["replans"] for r in ok])) if ok else float("nan"),
-            "actions": float(np.mean([r["actions"] for r in ok])) if ok else float("nan"),
-            "invalid": int(sum(r["invalid"] for r in rows))}
+def summarise(episodes: List[Episode]) -> Dict[str, float]:
+    ok = [e.info for e in episodes if e.info["success"]]
+    return {"episodes": len(episodes), "success": len(ok) / max(1, len(episodes)),
+            "replans": float(np.mean([i["replans"] for i in ok])) if ok else float("nan"),
+            "actions": float(np.mean([i["actions_executed"] for i in ok])) if ok
+            else float("nan"),
+            "invalid": int(sum(e.invalid for e in episodes))}
 
 
 def baseline_scores(tasks, env_kwargs: dict, seeds: Sequence[int]) -> Dict[str, Dict]:
@@ -140,7 +123,7 @@ def baseline_scores(tasks, env_kwargs: dict, seeds: Sequence[int]) -> Dict[str, 
     out = {}
     for name in ("ro", "rp"):
         policy = baselines.make(name, env)
-        out[name] = summarise([run_episode(env, policy, t, s) for t, _, _ in tasks
+        out[name] = summarise([play_episode(policy, env, t, s) for t, _, _ in tasks
                                for s in seeds])
     return out
 
