@@ -18,7 +18,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from planexec_env.domains.delivery import HERE  # noqa: E402
+from planexec_env.domains.delivery import STOCHASTIC_FILE  # noqa: E402
 from training.evaluate import EvalConfig, run_sweep  # noqa: E402
 from training.results import ResultsStore  # noqa: E402
 from training.tables import CAUSES, GROUPS, build_cells  # noqa: E402
@@ -34,7 +34,7 @@ VARIANTS = (
 
 def variant_model(on: float, off: float, folder: Path) -> Path:
     """stochastic.toml with the two rates (and the sensing prior/half-life they imply)."""
-    text = (HERE / "stochastic.toml").read_text()
+    text = STOCHASTIC_FILE.read_text()
     rates = iter((on, off))
     text = re.sub(r"^rate = [0-9.]+", lambda m: f"rate = {next(rates)}", text, flags=re.M)
     total = on + off

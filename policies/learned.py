@@ -72,18 +72,21 @@ class LearnedPolicy:
         return actions
 
 
+def model_file(path: Union[str, Path]) -> Path:
+    """The model of a run folder (its ``model.zip``), or ``path`` itself if it is a file."""
+    path = Path(path)
+    return path / "model.zip" if path.is_dir() else path
+
+
 def load(path: Union[str, Path]) -> LearnedPolicy:
     """The learned policy saved in a run folder (``model.zip`` + ``config.json``)."""
     from sb3_contrib import MaskablePPO
 
-    path = Path(path)
-    folder = path if path.is_dir() else path.parent
-    model_file = path / "model.zip" if path.is_dir() else path
-    if not model_file.exists():
-        raise ValueError(f"{model_file}: no such model file")
-    config_file = folder / "config.json"
+    model = model_file(path)
+    if not model.exists():
+        raise ValueError(f"{model}: no such model file")
+    config_file = model.parent / "config.json"
     config = json.loads(config_file.read_text()) if config_file.exists() else {}
-    model = MaskablePPO.load(model_file, device="cpu")
-    return LearnedPolicy(model, config, str(model_file))
+    return LearnedPolicy(MaskablePPO.load(model, device="cpu"), config, str(model))
 
 

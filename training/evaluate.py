@@ -69,11 +69,10 @@ class EvalConfig:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def _stochastic_path(self) -> Optional[Path]:
-        if self.stochastic in ("default", None, ""):
-            from planexec_env.domains.delivery import HERE
+        from planexec_env.domains.delivery import resolve_stochastic
 
-            return HERE / "stochastic.toml" if self.stochastic == "default" else None
-        return Path(self.stochastic)
+        path = resolve_stochastic(self.stochastic)
+        return Path(path) if path else None
 
     def entries(self):
         from planexec_env.domains.delivery.suite import load_suite
@@ -163,8 +162,9 @@ def check_policy_name(name: str) -> None:
     import baselines
 
     if name.startswith(LEARNED):
-        path = Path(name[len(LEARNED):])
-        model = path / "model.zip" if path.is_dir() else path
+        from policies.learned import model_file
+
+        model = model_file(name[len(LEARNED):])
         if not model.exists():
             raise ValueError(f"policy {name!r}: {model}: no such model file")
     elif name not in baselines.BASELINES:

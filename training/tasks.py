@@ -10,7 +10,6 @@ default planner through the on-disk plan cache, so a pool is planned once per ma
 from __future__ import annotations
 
 import hashlib
-import os
 from pathlib import Path
 from typing import Dict, List, Tuple
 
@@ -21,8 +20,9 @@ POOL_MASTER_SEED = 7_000_001  # the suite's is make_suite.MASTER_SEED = 2026
 
 
 def _cache_dir() -> Path:
-    root = os.environ.get("PLANEXEC_CACHE_DIR") or Path.home() / ".cache" / "planexec"
-    path = Path(root) / "training_pool"
+    from planexec_env.task.loader import cache_dir
+
+    path = cache_dir() / "training_pool"
     path.mkdir(parents=True, exist_ok=True)
     return path
 

@@ -54,11 +54,10 @@ class TrainConfig:
 
 
 def _env_kwargs(config: TrainConfig, layout: dict) -> dict:
-    from planexec_env.domains.delivery import HERE
+    from planexec_env.domains.delivery import resolve_stochastic
     from planexec_env.envs import RewardConfig
 
-    stochastic = HERE / "stochastic.toml" if config.stochastic == "default" else config.stochastic
-    return dict(stochastic=str(stochastic), max_steps=config.max_steps,
+    return dict(stochastic=str(resolve_stochastic(config.stochastic)), max_steps=config.max_steps,
                 reward=RewardConfig(**config.reward), repair_when=config.repair_when,
                 symbolic_info=False, **layout)
 

@@ -18,11 +18,10 @@ def make_delivery_env(suite: Optional[str] = "paper", task: Optional[str] = None
 def delivery_kwargs(suite: Optional[str] = "paper", task: Optional[str] = None,
                     generator: Optional[dict] = None, stochastic="default", **kwargs) -> dict:
     """DispatchEnv arguments for the Robot Delivery domain (see make_delivery_env)."""
-    from ..domains.delivery import DOMAIN_FILE, HERE, generate
+    from ..domains.delivery import DOMAIN_FILE, generate, resolve_stochastic
     from ..domains.delivery.suite import load_suite
 
-    if stochastic == "default":
-        stochastic = HERE / "stochastic.toml"
+    stochastic = resolve_stochastic(stochastic)
     tasks = None
     gen = None
     if generator is not None:
