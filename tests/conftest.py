@@ -19,3 +19,16 @@ def example_task():
     from planexec_env.task import load_task
 
     return load_task(DOMAIN_FILE, RUNNING_EXAMPLE)
+
+
+@pytest.fixture
+def deadline_example(tmp_path):
+    """``deadline_example(t)``: the running example with its delivery to wp1 due at ``t`` (a
+    TIL deletes ``(delivery_destination wp1)``), written to a file; returns its path."""
+    def write(deadline) -> str:
+        path = tmp_path / f"deadline_{deadline}.pddl"
+        path.write_text(RUNNING_EXAMPLE.read_text().replace(
+            "(delivery_destination wp1)", f"(delivery_destination wp1) (at {deadline} (not "
+            "(delivery_destination wp1)))"))
+        return str(path)
+    return write

@@ -139,21 +139,13 @@ def test_a_failed_action_returns_to_pending_and_may_be_retried():
     assert ex.metrics.actions_executed == 2 and ex.status[node] == 1
 
 
-def deadline_problem(tmp_path, deadline):
-    path = tmp_path / "deadline.pddl"
-    path.write_text(RUNNING_EXAMPLE.read_text().replace(
-        "(delivery_destination wp1)", f"(delivery_destination wp1) (at {deadline} (not "
-        "(delivery_destination wp1)))"))
-    return path
-
-
 def slow_model(factor):
     return StochasticModel(defaults=ActionModel(0.0, DurationModel("uniform", factor,
                                                                    factor)), source="test")
 
 
-def test_temporal_violation_trigger(tmp_path):
-    env = make_dispatch_env(str(DOMAIN_FILE), str(deadline_problem(tmp_path, 100)),
+def test_temporal_violation_trigger(deadline_example):
+    env = make_dispatch_env(str(DOMAIN_FILE), deadline_example(100),
                             stochastic=slow_model(2.0))
     env.reset(seed=0)
     triggered = False
@@ -167,10 +159,10 @@ def test_temporal_violation_trigger(tmp_path):
     assert triggered  # at double duration the unload cannot end before the deadline
 
 
-def test_repair_timeout_ends_the_episode_with_a_reason(tmp_path):
+def test_repair_timeout_ends_the_episode_with_a_reason(deadline_example):
     from planexec_env.sim import ReplanRepairer
 
-    env = make_dispatch_env(str(DOMAIN_FILE), str(deadline_problem(tmp_path, 100)),
+    env = make_dispatch_env(str(DOMAIN_FILE), deadline_example(100),
                             stochastic=slow_model(2.0),
                             repairer=ReplanRepairer("kairos", time_limit=1.0))
     env.reset(seed=0)

@@ -84,15 +84,11 @@ def test_figure_3_adaptable_pop(graph):
         (c, graph.partner[c])}
 
 
-def test_til_deadline_bounds_the_nodes(tmp_path, example_task):
-    from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE
+def test_til_deadline_bounds_the_nodes(deadline_example, example_task):
+    from planexec_env.domains.delivery import DOMAIN_FILE
     from planexec_env.task import load_task
 
-    problem = tmp_path / "deadline.pddl"
-    problem.write_text(RUNNING_EXAMPLE.read_text().replace(
-        "(delivery_destination wp1)", "(delivery_destination wp1) (at 100 (not "
-        "(delivery_destination wp1)))"))
-    task = load_task(DOMAIN_FILE, problem)
+    task = load_task(DOMAIN_FILE, deadline_example(100))
     plan = separate(task, TimeTriggeredPlan.from_text(PAPER_PLAN), EPS)
     g = build_plan_graph(task, plan, EPS)
     bounded = {(short(g, t), ub) for s, t, lb, ub, label in g.edge_set(INTERFERENCE)

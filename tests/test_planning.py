@@ -89,12 +89,8 @@ def test_invalid_plans_are_rejected(example_task):
     assert not check.valid and "goto_waypoint r1 wp0 wp0" in check.reason
 
 
-def test_infeasible_deadline_times_out_without_hanging(tmp_path):
-    problem = tmp_path / "late.pddl"
-    problem.write_text(RUNNING_EXAMPLE.read_text().replace(
-        "(delivery_destination wp1)", "(delivery_destination wp1) (at 3 (not "
-        "(delivery_destination wp1)))"))
-    task = load_task(DOMAIN_FILE, problem)
+def test_infeasible_deadline_times_out_without_hanging(deadline_example):
+    task = load_task(DOMAIN_FILE, deadline_example(3))
     began = time.perf_counter()
     result = plan_task(task, "kairos", time_limit=1.0, cache=PlanCache())
     elapsed = time.perf_counter() - began

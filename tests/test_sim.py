@@ -128,12 +128,8 @@ def test_exogenous_event_rate(task):
     assert abs(np.mean(waits) - 1 / rate) < 4 * (1 / rate) / math.sqrt(len(waits))
 
 
-def test_deadline_til_removes_the_destination(tmp_path):
-    path = tmp_path / "p.pddl"
-    path.write_text(RUNNING_EXAMPLE.read_text().replace(
-        "(delivery_destination wp1)", "(delivery_destination wp1) (at 30 (not "
-        "(delivery_destination wp1)))"))
-    t = load_task(DOMAIN_FILE, path)
+def test_deadline_til_removes_the_destination(deadline_example):
+    t = load_task(DOMAIN_FILE, deadline_example(30))
     w = world(t, StochasticModel())
     (event,) = w.step()
     assert event.kind == "til" and event.time == 30
