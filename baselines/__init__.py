@@ -12,16 +12,18 @@ from dataclasses import dataclass, field
 from typing import Callable, Dict, Optional
 
 from .dispatchers import MaxProbabilityPolicy, PlanOrderPolicy
+from .replanner import SituatedReplanRepairer, situated, situated_wait
 
 
 @dataclass(frozen=True)
 class BaselineSpec:
     """A baseline: its policy class, the repairer REPAIR should call (None: the env's default
-    replanner) and keyword arguments for the env it runs in."""
+    replanner; else ``repairer(planner=..., time_limit=...)`` makes one) and keyword
+    arguments for the env it runs in."""
 
     name: str
     policy: Callable
-    repairer: Optional[Callable] = None          # () -> Repairer
+    repairer: Optional[Callable] = None          # (planner=, time_limit=) -> Repairer
     env_kwargs: Dict[str, object] = field(default_factory=dict)
     description: str = ""
 
@@ -31,6 +33,12 @@ BASELINES: Dict[str, BaselineSpec] = {
                        description="paper 000: max-probability valid total order (re-ordering)"),
     "rp": BaselineSpec("rp", PlanOrderPolicy,
                        description="paper 000: the plan with causal links, replan on a trigger"),
+    "rp_situated": BaselineSpec(
+        "rp_situated", PlanOrderPolicy, situated,
+        description="paper 001 R: RP, replanning while actions execute (TILs, Figure 1)"),
+    "rp_wait": BaselineSpec(
+        "rp_wait", PlanOrderPolicy, situated_wait,
+        description="paper 001 B: RP, planned while actions execute, started after they end"),
 }
 
 
@@ -46,5 +54,5 @@ def make(name: str, env, **kwargs):
     return spec(name).policy(env, **kwargs)
 
 
-__all__ = ["BASELINES", "BaselineSpec", "MaxProbabilityPolicy", "PlanOrderPolicy", "make",
-           "spec"]
+__all__ = ["BASELINES", "BaselineSpec", "MaxProbabilityPolicy", "PlanOrderPolicy",
+           "SituatedReplanRepairer", "make", "spec"]

@@ -242,7 +242,8 @@ class EpisodeRunner:
                           time_limit=c.time_limit)
             kwargs.update(spec.env_kwargs)
             if spec.repairer is not None:
-                kwargs["repairer"] = spec.repairer()
+                kwargs["repairer"] = spec.repairer(planner=c.planner,
+                                                   time_limit=c.plan_time_limit)
             if parallel:
                 from planexec_env.envs.parallel import parallel_env
 

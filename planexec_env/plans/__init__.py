@@ -1,10 +1,10 @@
 """Plan graphs, adaptable partially-ordered plans, STNs and total-order extraction."""
 
-from .graph import CAUSAL, DURATION, INTERFERENCE, Edge, PlanGraph, build_plan_graph
+from .graph import CAUSAL, DURATION, INTERFERENCE, Edge, PlanContext, PlanGraph, build_plan_graph
 from .orders import (BestOrder, Order, OrderProblem, OrderSet, OrderState, argmax_order,
                      best_order, generate_plans)
 from .stn import STN, floyd_warshall
 
 __all__ = ["BestOrder", "CAUSAL", "DURATION", "Edge", "INTERFERENCE", "Order", "OrderProblem",
-           "OrderSet", "OrderState", "PlanGraph", "STN", "argmax_order", "best_order",
+           "OrderSet", "OrderState", "PlanContext", "PlanGraph", "STN", "argmax_order", "best_order",
            "build_plan_graph", "floyd_warshall", "generate_plans"]

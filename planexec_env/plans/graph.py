@@ -187,8 +187,32 @@ class PlanGraph:
         return "\n".join(lines) + "\n"
 
 
-def build_plan_graph(task: Task, plan: TimeTriggeredPlan, epsilon: float = 0.001) -> PlanGraph:
-    """The PlanGraph of a time-triggered plan (see the module docstring)."""
+@dataclass(frozen=True)
+class PlanContext:
+    """Where a plan starts when it is not the task's first plan (a replan at time ``t``).
+
+    ``init``: the proposition bitset at the plan's time 0; ``tils``: ``(time, prop, value)``
+    relative to it (the task's future TILs shifted, and the end effects of actions still
+    executing, paper 001 Figure 1); ``locks``: ``(pos_bits, neg_bits, release)``: facts that an
+    executing action's over-all condition protects until ``release`` (a node that deletes one
+    of ``pos_bits`` or adds one of ``neg_bits`` cannot come before it); ``not_before``: no
+    node before this time (paper 001's baseline B waits for every executing action).
+    """
+
+    init: int
+    tils: Tuple[Tuple[float, int, bool], ...] = ()
+    locks: Tuple[Tuple[int, int, float], ...] = ()
+    not_before: float = 0.0
+
+    @classmethod
+    def of_task(cls, task: Task) -> "PlanContext":
+        return cls(task.init_bits(), tuple((t.time, t.prop, t.value) for t in task.tils))
+
+
+def build_plan_graph(task: Task, plan: TimeTriggeredPlan, epsilon: float = 0.001,
+                     context: Optional[PlanContext] = None) -> PlanGraph:
+    """The PlanGraph of a time-triggered plan (see the module docstring), starting from the
+    task's initial state or from ``context``."""
     snaps: List[Optional[SnapAction]] = [None]
     kinds, actions, steps, times, partner = [PLAN_START], [-1], [-1], [0.0], [-1]
     conds: List[NodeConditions] = [NodeConditions(0, 0, (), 0, 0, frozenset(), frozenset(),
@@ -219,7 +243,7 @@ def build_plan_graph(task: Task, plan: TimeTriggeredPlan, epsilon: float = 0.001
                       np.array(actions, dtype=np.int32), np.array(steps, dtype=np.int32),
                       np.array(times, dtype=np.float64), np.array(partner, dtype=np.int32),
                       conds)
-    graph.edges = _edges(task, graph, epsilon)
+    graph.edges = _edges(task, graph, epsilon, context or PlanContext.of_task(task))
     return graph
 
 
@@ -244,7 +268,7 @@ def _interferes(a: NodeConditions, b: NodeConditions) -> bool:
     return bool(a.assigns & written_b or b.assigns & written_a)
 
 
-def _edges(task: Task, graph: PlanGraph, eps: float) -> List[Edge]:
+def _edges(task: Task, graph: PlanGraph, eps: float, context: PlanContext) -> List[Edge]:
     edges: Dict[Tuple[int, int, str], Edge] = {}
 
     def add(u, v, lb, ub, label):
@@ -256,11 +280,11 @@ def _edges(task: Task, graph: PlanGraph, eps: float) -> List[Edge]:
 
     n_nodes = graph.num_nodes
     order = sorted(range(1, n_nodes), key=lambda n: (graph.times[n], n))
-    init = task.init_bits()
+    init = context.init
     tils_add = {}
     tils_del = {}
-    for til in task.tils:
-        (tils_add if til.value else tils_del).setdefault(til.prop, []).append(til.time)
+    for time, prop, value in context.tils:
+        (tils_add if value else tils_del).setdefault(prop, []).append(time)
 
     # duration edges
     for n in range(1, n_nodes):
@@ -321,6 +345,16 @@ def _edges(task: Task, graph: PlanGraph, eps: float) -> List[Edge]:
             later = [t for t in threats.get(p, []) if t >= t_v]
             if later:
                 add(0, v, 0.0, min(later) - eps, INTERFERENCE)
+
+    # facts an executing action protects: a node that would break them waits for its end
+    for pos, neg, release in context.locks:
+        for v in range(1, n_nodes):
+            c = graph.conditions[v]
+            if c.delete & pos or c.add & neg:
+                add(0, v, release + eps, INF, INTERFERENCE)
+    if context.not_before > 0:
+        for v in range(1, n_nodes):
+            add(0, v, context.not_before + eps, INF, INTERFERENCE)
     return sorted(edges.values(), key=lambda e: (e.source, e.target, LABELS.index(e.label)))
 
 

@@ -26,7 +26,7 @@ from typing import Dict, List, Optional, Set
 import numpy as np
 
 from ..planning.plan import TimeTriggeredPlan
-from ..plans.graph import END, INSTANT, START, PlanGraph, build_plan_graph
+from ..plans.graph import END, INSTANT, START, PlanContext, PlanGraph, build_plan_graph
 from ..plans.orders import OrderProblem, OrderState
 from ..plans.stn import STN
 from ..task.model import Task
@@ -95,10 +95,12 @@ class Executor:
     def now(self) -> float:
         return self.world.time
 
-    def _install(self, plan: TimeTriggeredPlan, offset: float) -> None:
+    def _install(self, plan: TimeTriggeredPlan, offset: float,
+                 context: Optional[PlanContext] = None) -> None:
         self.plan = plan
         self.offset = offset
-        self.graph: PlanGraph = self._widen(build_plan_graph(self.task, plan, self.epsilon))
+        self.graph: PlanGraph = self._widen(build_plan_graph(self.task, plan, self.epsilon,
+                                                             context))
         self.pop = self.graph.adaptable()
         self.order_problem = OrderProblem.from_graph(self.pop)
         n = self.graph.num_nodes
@@ -110,6 +112,9 @@ class Executor:
         if not self.stn.consistent:
             raise ValueError("the plan's own temporal constraints are inconsistent")
         self._active: Dict[int, int] = {}  # ground action -> its start node being executed
+        # actions an earlier plan started that still run (situated replanning): the new plan's
+        # nodes must not break their over-all conditions while they do
+        self._inherited = {a: (self.world._inv[a]) for a in self.world.running}
         self.triggers = set()
         self._fresh_triggers: Set[str] = set()  # raised since the last dispatch: a REPAIR's cause
         self._tables()
@@ -164,6 +169,9 @@ class Executor:
             self._pos[i, :len(p.pos_idx[i])] = p.pos_idx[i]
             self._neg[i, :len(p.neg_idx[i])] = p.neg_idx[i]
         self._numeric_nodes = [i for i in range(n) if p.num_pre[i]]
+        # object arrays of Python-int bitsets: ``&`` with an int works elementwise
+        self._deletes = np.array([0] + [c.delete for c in g.conditions[1:]], dtype=object)
+        self._adds = np.array([0] + [c.add for c in g.conditions[1:]], dtype=object)
         self.nominal_durations = np.zeros(n)
         for i in range(1, n):
             if g.kinds[i] == START:
@@ -250,6 +258,9 @@ class Executor:
             for a in self.world.running:
                 for node in self._nodes_of_action.get(a, ()):
                     out[node] = False
+                if a in self._inherited:
+                    inv_pos, inv_neg = self._inherited[a]
+                    out &= ~(((self._deletes & inv_pos) != 0) | ((self._adds & inv_neg) != 0))
             return out
         return self._cached("mask", compute).copy()
 
@@ -317,7 +328,13 @@ class Executor:
         return events
 
     def repair(self) -> RepairResult:
-        """Calls the repairer from the current state and installs its plan."""
+        """Calls the repairer from the current state and installs its plan.
+
+        A repairer that ``needs_idle`` gets the state after every executing action has ended;
+        one that plans while they run (paper 001) may return a plan that starts later
+        (``origin``, the planning time it allows for): the world runs until then, and the
+        plan is installed with the dynamic initial state (``context``) it was planned from.
+        """
         cause = next((t for t in CAUSE_ORDER if t in self._fresh_triggers), "no_trigger")
         events = []
         if getattr(self.repairer, "needs_idle", True):
@@ -329,14 +346,36 @@ class Executor:
         request = RepairRequest(
             self.task, self.belief.believed_props(), self.world.values.copy(),
             [(a, r.start_time) for a, r in self.world.running.items()], self.plan, self.now,
-            [(t.time, t.prop, t.value) for t in self.task.tils if t.time > self.now])
+            self.world.future_tils())
         result = self.repairer.repair(request)
         self.metrics.replans += 1
         self.metrics.replan_causes[cause] = self.metrics.replan_causes.get(cause, 0) + 1
         self.metrics.repair_time += result.compute_time
         if result.ok:
-            self._install(result.plan, self.now)
+            origin = self.now if result.origin is None else max(result.origin, self.now)
+            if origin > self.now:
+                self._after_events(self.world.advance_to(origin))
+            context = result.context
+            if context is None:
+                context = PlanContext(request.props, tuple(
+                    (t - self.now, p, v) for t, p, v in request.tils if t > self.now))
+            self._install(result.plan, origin, context)
         return result
+
+    def _awaiting_inherited(self) -> np.ndarray:
+        """Nodes whose only false conditions are end effects still to come of actions an
+        earlier plan started (the situated plan waits for them; not a trigger)."""
+        coming = 0
+        for a in self.world.running:
+            if a in self._inherited and self.task.actions[a].end is not None:
+                coming |= self.task.actions[a].end.add_bits
+        believed = self.belief.believed_props()
+        out = np.zeros(self.graph.num_nodes, dtype=bool)
+        if coming:
+            for v in range(1, self.graph.num_nodes):
+                missing = self.graph.conditions[v].pos & ~believed
+                out[v] = bool(missing) and not missing & ~coming
+        return out
 
     # --- bookkeeping ----------------------------------------------------------------------
 
@@ -400,7 +439,10 @@ class Executor:
             self._raise_trigger("temporal_violation")
         if self.plan_stn.consistent:
             due = self._due_vector(plan=True) & (-self.plan_stn.d[:, 0] <= now + TOLERANCE)
-            if (due & (self.probabilities() <= self.threshold)).any():
+            false = due & (self.probabilities() <= self.threshold)
+            if false.any() and self._inherited:
+                false &= ~self._awaiting_inherited()
+            if false.any():
                 self._raise_trigger("precondition_false")
         if self.world.goal_reached() and not self.world.running:
             self.done = True

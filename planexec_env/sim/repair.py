@@ -8,13 +8,14 @@ says why not.
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import List, Optional, Protocol, Tuple
 
 import numpy as np
 
 from ..planning import PlanCache, PlannerResult, PlanStatus, TimeTriggeredPlan, make_planner
 from ..planning.schedule import separate
+from ..plans.graph import PlanContext
 from ..task.model import Task
 from ..task.writer import problem_text
 
@@ -36,6 +37,10 @@ class RepairResult:
     reason: str = ""
     compute_time: float = 0.0
     planner_result: Optional[PlannerResult] = None
+    #: absolute time the plan starts (None: ``now``) and the state it starts from (None: the
+    #: request's state with its future TILs); set by repairers that plan ahead (paper 001)
+    origin: Optional[float] = None
+    context: Optional[PlanContext] = None
 
     @property
     def ok(self) -> bool:
@@ -50,20 +55,18 @@ class Repairer(Protocol):
     def repair(self, request: RepairRequest) -> RepairResult: ...
 
 
-class ReplanRepairer:
-    """Replans from scratch from the current state with a planner (default Kairos).
-
-    It plans from a consistent state: ``needs_idle`` makes the executor let the executing
-    actions finish first (situated replanning, which does not wait, is paper 001's issue).
-    Future TILs are shifted to the new time origin; past ones are dropped.
+class PlannerRepairer:
+    """Shared by the repairers that call a planner on a PDDL task: planner, hard time limit,
+    cache, and mapping the planner's plan back onto the compiled task.
 
     Args:
         planner: planner name or object.
         time_limit: seconds per call (a hard limit: a timeout is a failed repair).
         cache: plan cache (default: an in-memory one per repairer).
+        epsilon: separation of mutex happenings in the plans it returns.
     """
 
-    name = "replan"
+    name = "planner"
     needs_idle = True
 
     def __init__(self, planner="kairos", time_limit: float = 10.0,
@@ -73,25 +76,19 @@ class ReplanRepairer:
         self.cache = cache if cache is not None else PlanCache()
         self.epsilon = epsilon
 
-    def repair(self, request: RepairRequest) -> RepairResult:
-        if request.running:
-            return RepairResult(None, "replanning needs every action finished first")
-        tils = [(t - request.now, p, v) for t, p, v in request.tils if t > request.now]
-        text = problem_text(request.task, request.props, request.values, tils=tils,
-                            name=f"{request.task.name}_replan")
-        key = hashlib.sha256("\0".join((request.task.content_hash, self.planner.name,
+    def solve(self, task: Task, domain_text: str, problem_text: str) -> RepairResult:
+        """Plans ``problem_text`` against ``domain_text``; the plan is checked to consist of
+        the task's ground actions and separated by epsilon."""
+        key = hashlib.sha256("\0".join((task.content_hash, self.planner.name,
                                         repr(sorted(self.planner.settings().items())),
-                                        text)).encode()).hexdigest()
+                                        domain_text, problem_text)).encode()).hexdigest()
         result = self.cache.get(key)
         if result is None:
-            result = self.planner.solve_pddl(request.task.domain_pddl, text, self.time_limit,
+            result = self.planner.solve_pddl(domain_text, problem_text, self.time_limit,
                                              self.epsilon)
             if result.solved:
                 try:
-                    from dataclasses import replace
-
-                    result = replace(result, plan=separate(request.task, result.plan,
-                                                           self.epsilon))
+                    result = replace(result, plan=separate(task, result.plan, self.epsilon))
                 except (KeyError, ValueError) as e:
                     return RepairResult(None, f"the planner's plan does not fit the task: {e}",
                                         result.time, result)
@@ -102,3 +99,25 @@ class ReplanRepairer:
                                                                      result.status.value)
             return RepairResult(None, f"{reason}: {result.reason}", result.time, result)
         return RepairResult(result.plan, "", result.time, result)
+
+
+class ReplanRepairer(PlannerRepairer):
+    """Replans from scratch from the current state with a planner (default Kairos).
+
+    It plans from a consistent state: ``needs_idle`` makes the executor let the executing
+    actions finish first (``baselines.replanner.SituatedReplanRepairer`` does not wait: paper
+    001). Future TILs are shifted to the new time origin; past ones are dropped.
+
+    Args: as :class:`PlannerRepairer`.
+    """
+
+    name = "replan"
+    needs_idle = True
+
+    def repair(self, request: RepairRequest) -> RepairResult:
+        if request.running:
+            return RepairResult(None, "replanning needs every action finished first")
+        tils = [(t - request.now, p, v) for t, p, v in request.tils if t > request.now]
+        text = problem_text(request.task, request.props, request.values, tils=tils,
+                            name=f"{request.task.name}_replan")
+        return self.solve(request.task, request.task.domain_pddl, text)

@@ -72,6 +72,7 @@ class World:
         self.values = task.init_values.copy()
         self.time = 0.0
         self.running: Dict[int, Running] = {}
+        self.tils = list(task.tils)   # the task's, and any scheduled later (schedule_til)
         self._til = 0
         self._inv = [(bitset(a.inv_pos), bitset(a.inv_neg)) for a in task.actions]
         self._next_exogenous: Optional[tuple] = None
@@ -96,11 +97,15 @@ class World:
 
     def next_event_time(self) -> float:
         times = [r.end_time for r in self.running.values()]
-        if self._til < len(self.task.tils):
-            times.append(self.task.tils[self._til].time)
+        if self._til < len(self.tils):
+            times.append(self.tils[self._til].time)
         if self._next_exogenous is not None:
             times.append(self._next_exogenous[0])
         return min(times, default=math.inf)
+
+    def future_tils(self):
+        """``(time, prop, value)`` of the TILs still to happen (absolute times)."""
+        return [(t.time, t.prop, t.value) for t in self.tils[self._til:]]
 
     # --- transitions --------------------------------------------------------------------------
 
@@ -132,6 +137,28 @@ class World:
         self._resample_exogenous()
         return events
 
+    def schedule_til(self, time: float, prop: int, value: bool) -> None:
+        """A timed literal that becomes known during the episode (a machine to be fixed at a
+        known time, paper 001's experiments); it happens at ``time`` like the task's own."""
+        from ..task.model import TimedLiteral
+
+        if time < self.time:
+            raise ValueError(f"cannot schedule a TIL at {time} before now ({self.time})")
+        til = TimedLiteral(float(time), int(prop), bool(value))
+        k = self._til
+        while k < len(self.tils) and self.tils[k].time <= til.time:
+            k += 1
+        self.tils.insert(k, til)
+
+    def set_fact(self, prop: int, value: bool) -> List[WorldEvent]:
+        """An external change of the ground truth now (an injected fault); the running
+        actions' over-all conditions are checked against it."""
+        self._set(prop, value)
+        events = [WorldEvent(self.time, "exogenous", prop=prop, value=value, reason="injected")]
+        events += self._check_invariants()
+        self._resample_exogenous()
+        return events
+
     def abort(self, a: int) -> List[WorldEvent]:
         """Cancels a running action: no end effects, its start's facts restored."""
         r = self.running.pop(a, None)
@@ -155,9 +182,9 @@ class World:
         if ending:
             for r in ending:
                 events += self._end(r)
-        elif self._til < len(self.task.tils) and self.task.tils[self._til].time <= t:
-            while self._til < len(self.task.tils) and self.task.tils[self._til].time <= t:
-                til = self.task.tils[self._til]
+        elif self._til < len(self.tils) and self.tils[self._til].time <= t:
+            while self._til < len(self.tils) and self.tils[self._til].time <= t:
+                til = self.tils[self._til]
                 self._til += 1
                 self._set(til.prop, til.value)
                 events.append(WorldEvent(t, "til", prop=til.prop, value=til.value))
