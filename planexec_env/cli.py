@@ -89,6 +89,8 @@ def _eval(args) -> int:
 
     for name in policies:  # fail before the sweep on an unknown policy
         check_policy_name(name)
+    from pathlib import Path
+
     out = Path(args.out)
     results = out / "results.sqlite"
     keys = len(config.keys())
@@ -154,6 +156,29 @@ def _table(args) -> int:
     return 0
 
 
+def _situated(args) -> int:
+    from tqdm import tqdm
+
+    from training import situated
+
+    from pathlib import Path
+
+    out = Path(args.out)
+    cases = situated.fault_cases(out / "tasks", robots=args.robots, instances=args.instances,
+                                 seed=args.seed, planner=args.planner,
+                                 time_limit=args.time_limit)
+    rows = situated.run_sweep(cases, out / "fault_runs.jsonl", planner=args.planner,
+                              time_limit=args.time_limit,
+                              progress=lambda todo: tqdm(todo, desc="replanning cases"))
+    text = ""
+    for number, deadlines in ((1, False), (2, True)):
+        title = f"Table {number}: GAT from the failure, {'with' if deadlines else 'no'} deadlines"
+        text += f"### {title}\n\n" + situated.gat_table(rows, deadlines, args.robots) + "\n"
+    (out / "tables_1_2.md").write_text(text)
+    print(text)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="planexec", description=(
         "Robust execution of PDDL2.1 temporal plans as RL environments."))
@@ -206,6 +231,17 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--out", default="runs/maskable_ppo", metavar="DIR")
     tr.add_argument("--no-progress", action="store_true")
     tr.set_defaults(run=_train)
+
+    si = sub.add_parser("situated", help="paper 001's Tables 1 and 2: situated replanning (R) "
+                                         "vs waiting (B) after a machine failure")
+    si.add_argument("--robots", type=lambda s: [int(x) for x in s.split(",")],
+                    default=[2, 3, 4], help="fleet sizes (default 2,3,4)")
+    si.add_argument("--instances", type=int, default=10)
+    si.add_argument("--seed", type=int, default=0)
+    si.add_argument("--planner", choices=["kairos", "lpg"], default="kairos")
+    si.add_argument("--time-limit", type=float, default=30.0, metavar="S")
+    si.add_argument("--out", default="results/situated")
+    si.set_defaults(run=_situated)
 
     table = sub.add_parser("table", help="Table 4a from a results file")
     table.add_argument("results", help="a results.sqlite, or the directory holding it")

@@ -157,6 +157,18 @@ def test_sloped_end_converges_geometrically():
         solve_time_dependent(3, [(1, 2, -INF, 9)], [(1, 2, f)], max_iterations=5)
 
 
+def test_sloped_limit_at_an_open_window_end_is_exact_up_to_the_tolerance():
+    # The documented limitation: end 2s - 1 on [1, 2), 2s + 1 on [2, 3], duration >= 1. No start
+    # in [1, 2) has duration s - 1 >= 1, so the earliest exact schedule is start 2, end 5; the
+    # iterates (1, 2), (1.5, 2.5), ... creep up on start 2 from below and stop within the
+    # tolerance of duration 1, at end 3.
+    f = TimeDependentDuration([1, 2], [0, 3], [1, 1], latest_start=3)
+    result = solve_time_dependent(3, [(1, 2, 1, INF)], [(1, 2, f)])
+    start, end = result.timestamps[1:]
+    assert 2 - 1e-8 < start < 2 and end == pytest.approx(3, abs=1e-8)
+    assert abs(end - start - f.duration(start)) <= 1e-9
+
+
 def test_two_bailouts_one_after_the_other():
     # Bail-out A 1 -> 2 (BAILOUT), bail-out B 3 -> 4 starts after A ends: B's windows
     # [0, 11): end 20, [11, 13): end 14, [13, 30]: end 25. A ends at 10 (start 0), B starts
@@ -181,39 +193,50 @@ def test_two_bailouts_one_after_the_other():
 # all schedules, which is what Algorithm 1 returns.
 
 
-@st.composite
-def monotone_bailouts(draw):
-    """``(breaks, ends, latest)``: integer windows, non-decreasing integer end times."""
-    k = draw(st.integers(1, 4))
-    breaks = [draw(st.integers(0, 3))]
-    for _ in range(k - 1):
-        breaks.append(breaks[-1] + draw(st.integers(1, 3)))
-    latest = breaks[-1] + draw(st.integers(0, 3))
-    ends = [breaks[0] + draw(st.integers(0, 6))]
-    for _ in range(k - 1):
-        ends.append(ends[-1] + draw(st.integers(0, 4)))
-    return breaks, ends, latest
-
-
-def bound(draw):
-    lb = draw(st.one_of(st.just(-INF), st.integers(-3, 6)))
-    ub = draw(st.one_of(st.just(INF), st.integers(max(lb, -3) if lb > -INF else -3, 20)))
-    return lb, ub
+def make_instance(randint):
+    """A random instance from ``randint(lo, hi)`` (inclusive integers): ``(n, constraints,
+    specs)``, ``specs`` the actions ``(i, j, (breaks, ends, latest))`` with integer windows and
+    non-decreasing integer end times, none before its window's last start."""
+    n = randint(3, 6)
+    nodes = list(range(1, n))
+    for a in range(len(nodes) - 1, 0, -1):  # Fisher-Yates
+        b = randint(0, a)
+        nodes[a], nodes[b] = nodes[b], nodes[a]
+    specs = []
+    for a in range(randint(1, 2) if n >= 5 else 1):
+        k = randint(1, 4)
+        breaks = [randint(0, 3)]
+        for _ in range(k - 1):
+            breaks.append(breaks[-1] + randint(1, 3))
+        latest = breaks[-1] + randint(0, 3)
+        ends = []
+        for w in range(k):
+            upper = breaks[w + 1] if w + 1 < k else latest
+            ends.append(max(ends[-1] if ends else 0, upper) + randint(0, 4))
+        specs.append((nodes[2 * a], nodes[2 * a + 1], (breaks, ends, latest)))
+    constraints = [(0, v, 0, INF) for v in range(1, n)]  # no step before the plan start
+    if len(specs) == 2 and randint(0, 1):  # the second bail-out after the first
+        constraints.append((specs[0][1], specs[1][0], randint(0, 2), INF))
+    for _ in range(randint(0, 5)):
+        u, v = randint(1, n - 1), randint(1, n - 1)
+        kind = randint(0, 4)
+        if kind == 0:  # a release
+            constraints.append((0, v, randint(1, 15), INF))
+        elif kind == 1:  # a deadline
+            constraints.append((0, v, -INF, randint(3, 25)))
+        elif u == v:
+            continue
+        elif kind == 2:  # v at most so long after u (pushes u later when v is late)
+            constraints.append((u, v, -INF, randint(0, 6)))
+        else:  # a precedence, maybe bounded
+            lb = randint(0, 3)
+            constraints.append((u, v, lb, INF if randint(0, 1) else lb + randint(0, 8)))
+    return n, constraints, specs
 
 
 @st.composite
 def instances(draw):
-    n = draw(st.integers(3, 6))
-    others = draw(st.permutations(range(1, n)))
-    n_actions = draw(st.integers(1, 2)) if n >= 5 else 1
-    specs = [(others[2 * a], others[2 * a + 1], draw(monotone_bailouts()))
-             for a in range(n_actions)]
-    constraints = [(0, v, 0, INF) for v in range(1, n)]  # no step before the plan start
-    for _ in range(draw(st.integers(0, 6))):
-        u, v = draw(st.lists(st.integers(0, n - 1), min_size=2, max_size=2, unique=True))
-        lb, ub = bound(draw)
-        constraints.append((u, v, lb, ub))
-    return n, constraints, specs
+    return make_instance(lambda lo, hi: draw(st.integers(lo, hi)))
 
 
 def end_by_hand(breaks, ends, s):
@@ -247,10 +270,9 @@ def is_schedule(ts, constraints, specs):
     return ok
 
 
-@settings(max_examples=300, deadline=None)
-@given(instances())
-def test_algorithm_1_matches_brute_force(instance):
-    n, constraints, specs = instance
+def check_against_brute_force(n, constraints, specs):
+    """Asserts Algorithm 1 agrees with :func:`brute_force`; returns what happened: "none",
+    "solved", "paper stalls" (the paper's cuts alone raise) or "solved, iterated"."""
     actions = [(i, j, TimeDependentDuration.from_end_times(breaks, ends, latest))
                for i, j, (breaks, ends, latest) in specs]
     expected = brute_force(n, constraints, specs)
@@ -266,11 +288,30 @@ def test_algorithm_1_matches_brute_force(instance):
     # The paper's cuts alone are sound: when they converge, the same answer.
     try:
         paper = solve_time_dependent(n, constraints, actions, start_cuts=False)
-    except RuntimeError:
-        return
+    except RuntimeError:  # a stall, with or without a schedule
+        return "paper stalls"
     assert (paper is None) == (result is None)
-    if paper is not None:
-        assert paper.timestamps == pytest.approx(result.timestamps, abs=1e-9)
+    if paper is None:
+        return "none"
+    assert paper.timestamps == pytest.approx(result.timestamps, abs=1e-9)
+    return "solved, iterated" if result.iterations > 2 else "solved"
+
+
+@settings(max_examples=300, deadline=None)
+@given(instances())
+def test_algorithm_1_matches_brute_force(instance):
+    check_against_brute_force(*instance)
+
+
+def test_algorithm_1_matches_brute_force_seeded():
+    """The same on a fixed seeded sample, which also shows the comparison is not vacuous:
+    infeasible instances, instances where the paper's cuts alone stall, and several rounds."""
+    rng = np.random.default_rng(20240601)
+    outcomes = [check_against_brute_force(*make_instance(
+        lambda lo, hi: int(rng.integers(lo, hi + 1)))) for _ in range(400)]
+    counts = {outcome: outcomes.count(outcome) for outcome in set(outcomes)}
+    assert all(counts.get(outcome, 0) >= 5 for outcome in
+               ("none", "solved", "paper stalls", "solved, iterated")), counts
 
 
 @st.composite
@@ -316,3 +357,49 @@ def test_made_monotone_matches_sampled_suffix_minimum(raw_ends, extra):
         assert g.end(p) == min(f.end(q) for q in points[a:])
     if f.is_monotone():
         assert g == f
+
+
+def window_brute_force(n, constraints, specs):
+    """Exact for real numbers: for every choice of one window per action, the STN "constraints
+    + breaks[k] <= t_i <= next break + t_j = e_k"; its earliest solution is a schedule unless
+    some t_i sits on its window's (open) right end, and it is no later than every schedule
+    starting in those windows. The componentwise minimum over the choices, or None."""
+    best = None
+    for windows in itertools.product(*[range(len(breaks)) for _, _, (breaks, _, _) in specs]):
+        fixed = list(constraints)
+        for (i, j, (breaks, ends, latest)), k in zip(specs, windows):
+            upper = breaks[k + 1] if k + 1 < len(breaks) else latest
+            fixed += [(0, i, breaks[k], upper), (0, j, ends[k], ends[k])]
+        stn = STN(n, fixed)
+        if not stn.consistent:
+            continue
+        earliest = -stn.d[:, 0]
+        if any(k + 1 < len(breaks) and earliest[i] >= breaks[k + 1]
+               for (i, _, (breaks, _, _)), k in zip(specs, windows)):
+            continue
+        best = earliest if best is None else np.minimum(best, earliest)
+    return best
+
+
+def test_real_valued_instances_match_the_window_brute_force():
+    """Non-integer breaks, end times and bounds (the integer grid does not apply)."""
+    rng = np.random.default_rng(7)
+    feasible = 0
+    for _ in range(300):
+        n, constraints, specs = make_instance(lambda lo, hi: int(rng.integers(lo, hi + 1)))
+        constraints = [(u, v, lb if lb == -INF else lb + 0.37 * rng.random(),
+                        ub if ub == INF else ub + 0.37 + 0.5 * rng.random())
+                       for u, v, lb, ub in constraints]
+        jittered = []
+        for i, j, (breaks, ends, latest) in specs:
+            breaks = [b + 0.3 * rng.random() for b in breaks]
+            ends = list(np.maximum.accumulate([e + 0.5 * rng.random() for e in ends]))
+            jittered.append((i, j, (breaks, ends, max(latest + 0.3 * rng.random(), breaks[-1]))))
+        expected = window_brute_force(n, constraints, jittered)
+        result = solve_time_dependent(n, constraints, [
+            (i, j, TimeDependentDuration.from_end_times(*spec)) for i, j, spec in jittered])
+        assert (result is None) == (expected is None)
+        if expected is not None:
+            feasible += 1
+            assert result.timestamps == pytest.approx(expected, abs=1e-7)
+    assert feasible >= 50

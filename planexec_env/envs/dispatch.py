@@ -132,7 +132,9 @@ class DispatchEnv(gym.Env):
     reward: a RewardConfig; max_steps, time_limit: truncation; render_mode: "ansi" or
     "rgb_array"; repair_when: "always" (default) or "needed" (see Action Space);
     symbolic_info: put the SymbolicView in ``info`` (False for learners: vectorised envs copy
-    or pickle every info, and the view holds the whole executor).
+    or pickle every info, and the view holds the whole executor); dynamic: predicates to keep
+    in the compiled task although no action changes them (faults injected during an episode,
+    e.g. ``machine_broken`` in paper 001's experiments).
     """
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
@@ -147,12 +149,14 @@ class DispatchEnv(gym.Env):
                  threshold: float = 0.0,
                  reward: Optional[RewardConfig] = None, max_steps: int = 2000,
                  time_limit: float = 5000.0, render_mode: Optional[str] = None,
-                 repair_when: str = "always", symbolic_info: bool = True):
+                 repair_when: str = "always", symbolic_info: bool = True,
+                 dynamic: Sequence[str] = ()):
         if not tasks and generator is None:
             raise ValueError("give tasks=[(name, domain, problem), ...] or a generator")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
         self.tasks = list(tasks or [])
+        self.dynamic = tuple(dynamic)
         self.generator = generator
         self.planner = planner
         self.plan_time_limit = plan_time_limit
@@ -203,7 +207,7 @@ class DispatchEnv(gym.Env):
     def _load(self, domain: str, problem: str) -> Task:
         key = (str(domain), str(problem))
         if key not in self._task_cache:
-            self._task_cache[key] = load_task(domain, problem)
+            self._task_cache[key] = load_task(domain, problem, dynamic=self.dynamic)
         return self._task_cache[key]
 
     def _model(self, task: Task) -> GroundModel:

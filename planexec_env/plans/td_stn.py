@@ -39,16 +39,24 @@ Resolved here, where the paper leaves it open or is wrong:
   for [4, 8)), the only push on the start is ``t_i >= t_j - max_dur``, and ``max_dur`` is the
   largest duration of any later start (12 - 4 = 8 at start 4), so ``t_i`` creeps to 3, where
   ``ts`` satisfies every cut and stops changing while ``11 - 3 != dur(3) = 7``: Algorithm 1
-  loops forever, although start 4, end 12 is a schedule. The default (``start_cuts=True``) adds
-  a third cut, the *start cut* ``t_i >= min{s : end(s) >= ts[j]}`` (monotonicity: a start with
-  an earlier end cannot reach ``ts[j]``, and ``ts[j]`` is a lower bound of ``t_j``); with no such
-  ``s`` there is no schedule and the result is None. The start cut holds in every exact
-  schedule, so the argument above is unchanged, and a non-converged iteration now always moves
-  ``ts``. ``start_cuts=False`` is the paper's algorithm as written; a stall (``ts`` unchanged
-  and not converged, so the next iteration would be identical) raises RuntimeError.
-- Convergence is ``|ts[j] - ts[i] - dur| <= tolerance``. Piecewise-constant end times on
-  integer data converge in a few iterations; sloped end times can approach the fixed point
-  geometrically (each iteration halving the gap, say), hence ``max_iterations`` (RuntimeError).
+  loops forever, although start 4, end 12 is a schedule (it stalls on instances without a
+  schedule too). The default (``start_cuts=True``) adds a third cut, the *start cut*
+  ``t_i >= min{s : end(s) >= ts[j]}`` (monotonicity: a start with an earlier end cannot reach
+  ``ts[j]``, and ``ts[j]`` is a lower bound of ``t_j``); with no such ``s`` there is no schedule
+  and the result is None. The start cut holds in every exact schedule, so the argument above is
+  unchanged, and a non-converged iteration now always moves ``ts``. ``start_cuts=False`` is the
+  paper's algorithm as written; a stall (``ts`` unchanged and not converged, so the next
+  iteration would be identical) raises RuntimeError.
+- Convergence is ``|ts[j] - ts[i] - dur| <= tolerance``; the start cut uses ``ts[j] -
+  tolerance / 2``, so rounding noise cannot push a start past a break. Piecewise-constant end
+  times converge in a few iterations. Sloped end times can approach the fixed point
+  geometrically (each iteration halving the gap, say), hence ``max_iterations``
+  (RuntimeError), and the answer is then exact up to the tolerance only: where the iterates
+  creep up on a window's open right end at which the end time jumps up, that limit is returned
+  although no exact schedule starts in the window. With end ``2s - 1`` for starts in [1, 2),
+  ``2s + 1`` in [2, 3] and a duration of at least 1, the answer is start ``2 - 1e-9``, end
+  ``3 - 1e-9`` (duration ``1 - 1e-9``), where the earliest exact schedule is start 2, end 5.
+  Piecewise-constant end times cannot do this (the start cut jumps to the break).
 - Durations are taken as given: nothing requires ``duration(s) >= 0`` (a window end time before
   the window's starts gives negative durations there). ``min_duration_from`` and
   ``max_duration_from`` are the infimum and supremum: a window's right end is open, so its limit
@@ -175,7 +183,8 @@ class TimeDependentDuration:
         """The end time when started at ``s``."""
         return s + self.duration(s)
 
-    def _extremes_from(self, s: float) -> Tuple[float, float]:
+    def duration_bounds_from(self, s: float) -> Tuple[float, float]:
+        """``(min_duration_from(s), max_duration_from(s))`` in one pass."""
         if s > self.latest_start:
             raise ValueError(f"start time {s} is after the latest start {self.latest_start}")
         s = max(s, self.breaks[0])
@@ -196,16 +205,16 @@ class TimeDependentDuration:
 
     def min_duration_from(self, s: float) -> float:
         """The infimum of the duration over the starts at-or-after ``s`` (within the domain)."""
-        return self._extremes_from(s)[0]
+        return self.duration_bounds_from(s)[0]
 
     def max_duration_from(self, s: float) -> float:
         """The supremum of the duration over the starts at-or-after ``s`` (within the domain)."""
-        return self._extremes_from(s)[1]
+        return self.duration_bounds_from(s)[1]
 
     def global_bounds(self) -> Tuple[float, float]:
         """``(min, max)`` duration over the whole domain: the interval the planner gives the
         action during search."""
-        return self._extremes_from(self.breaks[0])
+        return self.duration_bounds_from(self.breaks[0])
 
     def earliest_start_ending_at_or_after(self, t: float) -> Optional[float]:
         """``min{s : end(s) >= t}`` (None if no start ends that late). End times are
@@ -275,7 +284,9 @@ def solve_time_dependent(n: int, constraints: Iterable[Constraint],
             which can stall (RuntimeError).
 
     Returns:
-        The :class:`TimeDependentSolution`, or None if no such schedule exists.
+        The :class:`TimeDependentSolution` (the componentwise earliest such schedule; for
+        sloped end times, up to the tolerance, see the module docstring), or None if no such
+        schedule exists.
 
     Raises:
         ValueError: a node index is out of range, an action's start is its end, or an action's
@@ -313,11 +324,15 @@ def solve_time_dependent(n: int, constraints: Iterable[Constraint],
                 return None
             s = min(max(float(ts[i]), f.earliest_start), f.latest_start)
             dur = f.duration(s)
-            lo, hi = f._extremes_from(s)  # min_dur, max_dur at-or-after s
+            lo, hi = f.duration_bounds_from(s)  # min_dur, max_dur
             cuts.append((0, j, s + dur, INF))
             cuts.append((i, j, lo, hi))
             if start_cuts:
-                first = f.earliest_start_ending_at_or_after(float(ts[j]) - tolerance)
+                # Half the tolerance: rounding noise on ts[j] must not push a start past a
+                # break, and a sloped iteration that creeps up on its fixed point must end with
+                # a gap below the tolerance (tolerance itself would be a fixed point exactly at
+                # the convergence threshold).
+                first = f.earliest_start_ending_at_or_after(float(ts[j]) - tolerance / 2)
                 if first is None:
                     return None
                 cuts.append((0, i, first, INF))

@@ -327,6 +327,12 @@ class Executor:
         self._after_events(events)
         return events
 
+    def advance_to(self, t: float) -> List[WorldEvent]:
+        """Lets the world run until time ``t`` (no dispatching meanwhile)."""
+        events = self.world.advance_to(t)
+        self._after_events(events)
+        return events
+
     def repair(self) -> RepairResult:
         """Calls the repairer from the current state and installs its plan.
 
@@ -354,7 +360,7 @@ class Executor:
         if result.ok:
             origin = self.now if result.origin is None else max(result.origin, self.now)
             if origin > self.now:
-                self._after_events(self.world.advance_to(origin))
+                self.advance_to(origin)
             context = result.context
             if context is None:
                 context = PlanContext(request.props, tuple(
@@ -376,6 +382,18 @@ class Executor:
                 missing = self.graph.conditions[v].pos & ~believed
                 out[v] = bool(missing) and not missing & ~coming
         return out
+
+    def inject(self, facts, tils=()) -> List[WorldEvent]:
+        """A fault the executive learns about now: ``facts`` ``(prop, value)`` change in the
+        ground truth and are observed; ``tils`` ``(time, prop, value)`` become known future
+        events (the machine will be fixed at a known time). Raises the triggers they cause."""
+        events = []
+        for prop, value in facts:
+            events += self.world.set_fact(prop, value)
+        for t, prop, value in tils:
+            self.world.schedule_til(t, prop, value)
+        self._after_events(events)
+        return events
 
     # --- bookkeeping ----------------------------------------------------------------------
 
@@ -418,6 +436,8 @@ class Executor:
                     end = int(self.graph.partner[start])
                     self.status[start] = self.status[end] = DONE
                     self._fix(end, self.relative_now())
+            elif ev.kind == "exogenous" and ev.reason == "injected":
+                touched |= 1 << ev.prop  # a fault the executive is told about
             elif ev.kind == "failure":
                 self.metrics.failures += 1
                 self._raise_trigger("action_failed")

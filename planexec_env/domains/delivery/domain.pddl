@@ -15,7 +15,8 @@
     (delivery_destination ?w - waypoint)
     (unload_requested ?r - robot ?w - waypoint)
     (order_delivered ?w - waypoint)
-    (charging_station ?w - waypoint))
+    (charging_station ?w - waypoint)
+    (machine_broken ?m - machine))  ; a fault (paper 001's experiments): cannot be switched on
   (:functions
     (distance ?from ?to - waypoint)
     (battery ?r - robot)
@@ -49,7 +50,8 @@
     :condition (and
       (at start (robot_at ?r ?m))
       (over all (robot_at ?r ?m))
-      (at start (not (machine_on ?m))))
+      (at start (not (machine_on ?m)))
+      (at start (not (machine_broken ?m))))
     :effect (at end (machine_on ?m)))
 
   (:durative-action wait_load_at_machine

@@ -1,0 +1,211 @@
+"""Paper 001's experiments in our setting: situated replanning (R) against the waiting
+baseline (B) after a machine failure (Tables 1 and 2).
+
+A case is a generated delivery task with ``robots`` robots, with or without deadlines, its
+first plan (Kairos), a failure time drawn uniformly over the plan's makespan, a machine drawn
+uniformly, and the time the machine is fixed: 10-30% of the makespan after the failure, known
+to the planner as a TIL (paper 001, "RCLL"). At the failure, ``(machine_on m)`` turns false
+and ``(machine_broken m)`` true (a broken machine cannot be switched on); the executive
+replans at once, with R (``SituatedReplanRepairer``) or B (``wait_for_executing=True``), and
+then follows the new plan (replanning again on any trigger) in a deterministic world
+(nominal durations, no action failures, no exogenous events), so that the two differ only
+in how they replan. Reported: goal achievement time (GAT) from the failure, solved counts,
+and the average GAT over the cases both solve.
+
+Departures, forced by our domain: loading needs two robots at a machine, so the fleets are
+2, 3 and 4 robots (the paper's 1, 2, 3); deadlines are ``DEADLINE_FACTOR`` times the first
+plan's makespan, one per delivery (the suite's rule).
+
+Rows go to a JSON-lines file as each run ends; a rerun skips the runs already there (a killed
+sweep resumes where it stopped).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Dict, Iterable, List, Optional, Sequence
+
+import numpy as np
+
+from planexec_env.domains.delivery import DOMAIN_FILE, generate
+from planexec_env.domains.delivery.make_suite import DEADLINE_FACTOR
+from planexec_env.planning import plan_task
+from planexec_env.task import load_task
+
+METHODS = ("R", "B")
+FAULT_PREDICATES = ("machine_broken",)
+
+
+@dataclass(frozen=True)
+class FaultCase:
+    """One replanning case: the task file, the failure and the repair time of the machine."""
+
+    name: str
+    robots: int
+    deadlines: bool
+    problem_file: str
+    makespan: float
+    fail_time: float
+    machine: str
+    fix_time: float
+
+
+def fault_cases(folder: Path, robots: Sequence[int] = (2, 3, 4), instances: int = 8,
+                seed: int = 0, planner: str = "kairos", time_limit: float = 30.0,
+                machines: int = 3, locations: int = 5, orders: int = 3) -> List[FaultCase]:
+    """The cases of Tables 1 and 2, the same for the same arguments (files in ``folder``).
+
+    Instance ``k`` is the same layout for every fleet size (``generate(seed + k, ...)``), as the
+    paper runs each RCLL instance with 1, 2 and 3 robots. Instances whose first plan is not
+    found within ``time_limit`` are left out (the paper keeps the 23 solved for all sizes).
+    """
+    folder.mkdir(parents=True, exist_ok=True)
+    cases: List[FaultCase] = []
+    for k in range(instances):
+        group = []
+        for r in robots:
+            problem = generate(seed + k, robots=r, machines=machines, locations=locations,
+                               orders=orders, name=f"fault_{k:02d}_r{r}")
+            path = folder / f"{problem.name}.pddl"
+            path.write_text(problem.to_pddl())
+            result = plan_task(load_task(DOMAIN_FILE, path, dynamic=FAULT_PREDICATES),
+                               planner=planner, time_limit=time_limit)
+            if not result.solved:
+                group = None
+                break
+            deadline = math.ceil(DEADLINE_FACTOR * result.plan.makespan * 1000) / 1000
+            timed = problem.with_deadlines({w: deadline for w in problem.destinations},
+                                           name=f"fault_{k:02d}_r{r}_deadline")
+            timed_path = folder / f"{timed.name}.pddl"
+            timed_path.write_text(timed.to_pddl())
+            for deadlines, file in ((False, path), (True, timed_path)):
+                if deadlines:
+                    result = plan_task(load_task(DOMAIN_FILE, file, dynamic=FAULT_PREDICATES),
+                                       planner=planner, time_limit=time_limit)
+                    if not result.solved:
+                        group = None
+                        break
+                makespan = result.plan.makespan
+                rng = np.random.default_rng([seed, k, r, deadlines])
+                fail = float(rng.uniform(0.0, makespan))
+                machine = str(rng.choice(problem.machines))
+                fix = fail + float(rng.uniform(0.1, 0.3)) * makespan
+                group.append(FaultCase(file.stem, r, deadlines, str(file), makespan,
+                                       round(fail, 3), machine, round(fix, 3)))
+            if group is None:
+                break
+        if group:
+            cases.extend(group)
+    return cases
+
+
+def run_case(case: FaultCase, method: str, planner: str = "kairos",
+             time_limit: float = 30.0) -> Dict[str, object]:
+    """Executes ``case`` with replanning method ``R`` or ``B``; one result row."""
+    from baselines import PlanOrderPolicy
+    from baselines.replanner import SituatedReplanRepairer
+    from planexec_env.envs.dispatch import DispatchEnv
+
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    repairer = SituatedReplanRepairer(planner, time_limit, wait_for_executing=method == "B")
+    env = DispatchEnv([(case.name, str(DOMAIN_FILE), case.problem_file)], stochastic=None,
+                      planner=planner, plan_time_limit=time_limit, repairer=repairer,
+                      dynamic=FAULT_PREDICATES, max_nodes=2000, max_steps=20000)
+    policy = PlanOrderPolicy(env)
+    obs, info = env.reset(seed=0)
+    ex = env.executor
+    task = ex.task
+    injected = False
+    t0 = time.perf_counter()
+    while True:
+        action = policy.act(obs, info)
+        if not injected and (action == env.WAIT and ex.next_decision_time() >= case.fail_time
+                             or ex.now >= case.fail_time):
+            ex.advance_to(case.fail_time)
+            on = task.prop_index[f"(machine_on {case.machine})"]
+            broken = task.prop_index[f"(machine_broken {case.machine})"]
+            ex.inject([(on, False), (broken, True)], [(case.fix_time, broken, False)])
+            injected = True
+            action = env.REPAIR
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    solved = bool(info["success"]) and injected
+    return {**asdict(case), "method": method, "solved": solved,
+            "gat": round(info["gat"] - case.fail_time, 3) if solved else None,
+            "replans": info["replans"], "planner_time": round(info["repair_time"], 3),
+            "failure_reason": "" if solved else (info["failure_reason"] or
+                                                 "goal reached before the failure"),
+            "wall_time": round(time.perf_counter() - t0, 3)}
+
+
+def run_sweep(cases: Iterable[FaultCase], out: Path, methods: Sequence[str] = METHODS,
+              planner: str = "kairos", time_limit: float = 30.0, progress=None) -> List[dict]:
+    """Runs every (case, method) not yet in ``out`` (JSON lines); returns all rows."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rows = read_rows(out)
+    done = {(r["name"], r["method"]) for r in rows}
+    todo = [(c, m) for c in cases for m in methods if (c.name, m) not in done]
+    for case, method in (progress(todo) if progress else todo):
+        try:
+            row = run_case(case, method, planner, time_limit)
+        except ValueError as e:  # e.g. a plan too large for the env: a row, not a crash
+            row = {**asdict(case), "method": method, "solved": False, "gat": None,
+                   "replans": 0, "planner_time": 0.0, "failure_reason": f"error: {e}",
+                   "wall_time": 0.0}
+        with out.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+        rows.append(row)
+    return rows
+
+
+def read_rows(path: Path) -> List[dict]:
+    """The rows of a results file; a last line cut short by a kill is dropped."""
+    if not path.exists():
+        return []
+    lines = [line for line in path.read_text().splitlines() if line.strip()]
+    rows = []
+    for number, line in enumerate(lines, start=1):
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            if number != len(lines):
+                raise ValueError(f"{path}, line {number}: not a JSON row") from None
+    return rows
+
+
+def gat_table(rows: List[dict], deadlines: bool, robots: Sequence[int] = (2, 3, 4)) -> str:
+    """Markdown in the layout of paper 001's Tables 1/2: GAT from the failure per instance
+    for R and B per fleet size, solved counts, and the average GAT over the instances both
+    solve (blank: not solved)."""
+    rows = [r for r in rows if r["deadlines"] == deadlines]
+    by = {(r["name"].split("_r")[0], r["robots"], r["method"]): r for r in rows}
+    instances = sorted({key[0] for key in by})
+    header = "| # | " + " | ".join(f"{n} robots {m}" for n in robots for m in METHODS) + " |"
+    lines = [header, "|" + "---|" * (1 + len(robots) * len(METHODS))]
+
+    def cell(inst, n, m) -> Optional[float]:
+        r = by.get((inst, n, m))
+        return r["gat"] if r and r["solved"] else None
+
+    for inst in instances:
+        cells = []
+        for n in robots:
+            for m in METHODS:
+                g = cell(inst, n, m)
+                cells.append("" if g is None else f"{g:.1f}")
+        lines.append(f"| {inst.split('_')[1]} | " + " | ".join(cells) + " |")
+    solved, avg = [], []
+    for n in robots:
+        both = [i for i in instances if all(cell(i, n, m) is not None for m in METHODS)]
+        for m in METHODS:
+            solved.append(str(sum(cell(i, n, m) is not None for i in instances)))
+            avg.append(f"{np.mean([cell(i, n, m) for i in both]):.1f}" if both else "-")
+    lines.append("| SOLVED | " + " | ".join(solved) + " |")
+    lines.append("| Avg. GAT | " + " | ".join(avg) + " |")
+    return "\n".join(lines) + "\n"
