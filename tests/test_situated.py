@@ -204,3 +204,80 @@ def test_world_schedules_known_future_facts(example_task):
     assert world.props >> p & 1
     with pytest.raises(ValueError, match="before now"):
         world.schedule_til(3.0, p, False)
+
+
+# --- bail-outs (paper 001, "Replanning with Interruptible Actions") ---------------------------
+
+# positions that give the running example's distances (wp0-wp1 10, wp0-m0 9, wp1-m0 14)
+POSITIONS = {"wp0": (0.0, 0.0), "wp1": (10.0, 0.0), "m0": (-0.75, (81 - 0.5625) ** 0.5)}
+FIRST_PLAN = """0.000: (goto_waypoint r0 wp1 wp0) [10.000]
+0.000: (goto_waypoint r1 wp0 m0) [9.000]
+9.001: (switch_machine_on r1 m0) [5.000]
+10.001: (goto_waypoint r0 wp0 m0) [9.000]
+19.002: (wait_load_at_machine r0 r1 m0) [15.000]
+34.003: (goto_waypoint r0 m0 wp1) [14.000]
+48.004: (ask_unload r0 wp1) [5.000]
+53.005: (wait_unload r0 wp1) [15.000]"""
+
+
+def test_goto_bailout_end_times_are_hand_worked_and_monotone(example_task):
+    from baselines.bailout import GotoBailouts
+
+    goto = example_task.action("goto_waypoint", ["r0", "wp1", "wp0"])
+    ex = ExecutingAction(goto.index, 0.0, 10.0)
+    options = {o.target: o for o in GotoBailouts(POSITIONS).options(example_task, ex, 1.0)}
+    assert set(options) == {"wp0", "wp1", "m0"}
+    # samples at 0, 4, 8, 10 along wp1 -> wp0 (x = 10 - t); from 1 the windows are
+    # [1, 4), [4, 8), [8, 10]
+    cont = options["wp0"].end
+    assert cont.breaks == (1.0, 4.0, 8.0) and cont.end_times() == (10.0, 10.0, 10.0)
+    back = options["wp1"].end        # drive on to x_i, then back: t_i + (10 - x_i)
+    assert back.end_times() == pytest.approx((8.0, 16.0, 20.0))
+    m0 = options["m0"].end           # t_i + |x_i m0|
+    mx, my = POSITIONS["m0"]
+    expected = [t + ((10 - t - mx) ** 2 + my ** 2) ** 0.5 for t in (4.0, 8.0, 10.0)]
+    assert m0.end_times() == pytest.approx(expected)
+    for option in options.values():
+        assert option.end.is_monotone()
+        assert option.add == (f"(robot_at r0 {option.target})",)
+
+
+def test_bailout_makes_a_deadline_reachable(deadline_example):
+    """r0 is driving wp1 -> wp0 when replanning starts at t = 1; the delivery is due at 66.
+    Finishing the drive, the best plan ends at 68.006 (r0 reaches m0 at 19, loads until 34,
+    delivers at wp1 by 68): no plan. Bailing out to m0 (drive on to the sample at t = 4, then
+    straight to m0: there at 15.22) makes it: the episode reaches the goal before 66."""
+    from baselines.bailout import BailoutReplanRepairer, GotoBailouts
+    from planexec_env.sim import GroundModel, StochasticModel
+    from planexec_env.sim.executor import Executor
+
+    task = load_task(DOMAIN_FILE, deadline_example(66))
+
+    def start(repairer):
+        ex = Executor(task, GroundModel(task, StochasticModel.deterministic()),
+                      np.random.default_rng(0), repairer)
+        ex.reset(TimeTriggeredPlan.from_text(FIRST_PLAN))
+        for node in np.flatnonzero(ex.mask()):
+            ex.dispatch(int(node))   # both first gotos
+        ex.advance_to(1.0)
+        return ex, ex.repair()
+
+    _, plain = start(SituatedReplanRepairer("kairos", time_limit=5))
+    assert not plain.ok
+    ex, result = start(BailoutReplanRepairer(GotoBailouts(POSITIONS), "lpg", time_limit=30))
+    assert result.ok, result.reason
+    assert any(b.action == task.action("goto_waypoint", ["r0", "wp1", "wp0"]).index
+               and b.name.endswith("-> m0") for b in result.interrupts)
+    for _ in range(500):
+        if ex.done:
+            break
+        nodes = np.flatnonzero(ex.mask())
+        if len(nodes):
+            ex.dispatch(int(nodes[0]))
+        else:
+            ex.wait()
+    assert ex.done and ex.metrics.goal_time < 66
+    assert not [e for e in ex.events if e.kind == "failure"]
+    bailed = [e for e in ex.events if e.kind == "end" and e.reason == "bail-out"]
+    assert bailed and min(e.time for e in bailed) < 10.0   # earlier than the drive's end
+    assert ex.world.props >> task.prop_index["(order_delivered wp1)"] & 1

@@ -105,7 +105,7 @@ def _literal_effects(effect, timing_default: str):
 
 def lock_domain(domain_text: str, locked: Sequence[Tuple[str, bool]], *,
                 wait_fact: bool = False, extra_actions: Sequence[List] = (),
-                source: str = "domain") -> str:
+                extra_predicates: Sequence[str] = (), source: str = "domain") -> str:
     """The domain with lock predicates for ``locked`` ``(predicate, positive)`` pairs (see
     the module docstring), the ``planexec_go`` gate when ``wait_fact``, and
     ``extra_actions`` (s-expressions) appended."""
@@ -121,6 +121,7 @@ def lock_domain(domain_text: str, locked: Sequence[Tuple[str, bool]], *,
         predicates.append([name, *decls[pred][1:]])
     if wait_fact:
         predicates.append([GO_FACT])
+    predicates.extend([name] for name in extra_predicates)
     for action in list(sexpr.actions(domain)):
         effect = sexpr.field_value(action, ":effect")
         for timing, positive, pred, args in list(_literal_effects(effect, "start")):
@@ -138,12 +139,13 @@ def situated_problem(task: Task, props: int, values: np.ndarray,
                      executing: Sequence[ExecutingAction], now: float,
                      tils: Sequence[Tuple[float, int, bool]] = (), *, delay: float = 0.0,
                      wait_for_executing: bool = False, extra_actions: Sequence[List] = (),
-                     extra_init: Sequence[str] = (), name: str = "") -> SituatedProblem:
+                     extra_init: Sequence[str] = (), extra_predicates: Sequence[str] = (),
+                     extra_goals: Sequence[str] = (), name: str = "") -> SituatedProblem:
     """Pi' of Figure 1 (or baseline B with ``wait_for_executing``) for replanning at ``now``.
 
     ``tils`` are the task's TILs still to come, absolute; ``executing`` the action occurrences
     that have started and not ended. ``extra_actions``/``extra_init`` let bail-out generators
-    add their actions and facts. Returns the PDDL texts, the origin and the plan context.
+    add their actions, facts, 0-ary predicates and goals. Returns the PDDL texts, the origin and the plan context.
     """
     origin = now + max(0.0, delay)
     values = np.array(values, dtype=np.float64, copy=True)
@@ -196,10 +198,12 @@ def situated_problem(task: Task, props: int, values: np.ndarray,
         else:
             init_extra.append(f"({GO_FACT})")
     domain = lock_domain(task.domain_pddl, sorted(locked_preds), wait_fact=wait_for_executing,
-                         extra_actions=extra_actions, source=task.source[0] or "domain")
+                         extra_actions=extra_actions, extra_predicates=extra_predicates,
+                         source=task.source[0] or "domain")
     future = [(round(t, 6), p, v) for t, p, v in future]
     problem = problem_text(task, state, values, tils=future,
-                           name=name or f"{task.name}_situated", extra_init=init_extra)
+                           name=name or f"{task.name}_situated", extra_init=init_extra,
+                           extra_goals=extra_goals)
     gate = last_end - origin if wait_for_executing else 0.0
     context = PlanContext(state, tuple(future), tuple(context_locks), not_before=gate)
     return SituatedProblem(domain, problem, origin, context, state, values, lock_tils)

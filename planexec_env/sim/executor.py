@@ -87,6 +87,8 @@ class Executor:
         self.metrics = Metrics()
         self.triggers: Set[str] = set()
         self.events: List[WorldEvent] = []
+        self._interrupts: List = []     # bail-outs still to carry out (paper 001)
+        self._redirected: Dict[int, int] = {}  # action -> the bits its bail-out changes
         self.done = False
         self._install(plan, 0.0)
         self._after_events([])
@@ -291,9 +293,11 @@ class Executor:
         return [n for n in range(1, self.graph.num_nodes) if self.status[n] == EXECUTING]
 
     def next_decision_time(self) -> float:
-        """The next world event, or the next earliest start of a due node (in the adaptable
-        POP or in the plan)."""
+        """The next world event, the next bail-out, or the next earliest start of a due node
+        (in the adaptable POP or in the plan)."""
         t = self.world.next_event_time()
+        if self._interrupts:
+            t = min(t, self._interrupts[0].time)
         now = self.relative_now()
         # the adaptable POP's earliest starts, and the plan's own (causal links included)
         for stn, due in ((self.stn, self._due_vector()),
@@ -323,15 +327,23 @@ class Executor:
         t = self.next_decision_time()
         if math.isinf(t):
             return []
-        events = self.world.advance_to(t)
-        self._after_events(events)
-        return events
+        return self.advance_to(t)
 
     def advance_to(self, t: float) -> List[WorldEvent]:
-        """Lets the world run until time ``t`` (no dispatching meanwhile)."""
-        events = self.world.advance_to(t)
-        self._after_events(events)
-        return events
+        """Lets the world run until time ``t`` (no dispatching meanwhile); the plan's
+        bail-outs due by then interrupt their actions on time."""
+        events: List[WorldEvent] = []
+        while self._interrupts and self._interrupts[0].time <= t:
+            bail = self._interrupts.pop(0)
+            step = self.world.advance_to(bail.time)
+            if self.world.redirect(bail.action, bail.end_of(self.now), bail.add, bail.delete):
+                self._redirected[bail.action] = bail.add | bail.delete
+                step.append(WorldEvent(self.now, "interrupt", bail.action, reason=bail.name))
+            self._after_events(step)
+            events += step
+        step = self.world.advance_to(t)
+        self._after_events(step)
+        return events + step
 
     def repair(self) -> RepairResult:
         """Calls the repairer from the current state and installs its plan.
@@ -366,6 +378,7 @@ class Executor:
                 context = PlanContext(request.props, tuple(
                     (t - self.now, p, v) for t, p, v in request.tils if t > self.now))
             self._install(result.plan, origin, context)
+            self._interrupts = sorted(result.interrupts, key=lambda b: b.time)
         return result
 
     def _awaiting_inherited(self) -> np.ndarray:
@@ -431,6 +444,7 @@ class Executor:
                 touched |= action.start.add_bits | action.start.delete_bits
             elif ev.kind == "end":
                 touched |= action.end.add_bits | action.end.delete_bits
+                touched |= self._redirected.pop(ev.action, 0)
                 start = self._active.pop(ev.action, None)
                 if start is not None:  # an action of the current plan
                     end = int(self.graph.partner[start])

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field, replace
-from typing import List, Optional, Protocol, Tuple
+from typing import List, Optional, Protocol, Tuple, Union
 
 import numpy as np
 
@@ -31,6 +31,19 @@ class RepairRequest:
     tils: List[Tuple[float, int, bool]] = field(default_factory=list)  # future, absolute
 
 
+@dataclass(frozen=True)
+class Interrupt:
+    """A bail-out in a repaired plan (paper 001): at absolute ``time``, running ``action`` is
+    redirected to end at ``end_of(time)`` with ``add``/``delete`` (bitsets) as its effects."""
+
+    time: float
+    action: int
+    end_of: object          # start time -> end time (a TimeDependentDuration's ``end``)
+    add: int
+    delete: int
+    name: str = ""
+
+
 @dataclass
 class RepairResult:
     plan: Optional[TimeTriggeredPlan]   # relative to ``now``; None when no repair was found
@@ -41,6 +54,8 @@ class RepairResult:
     #: request's state with its future TILs); set by repairers that plan ahead (paper 001)
     origin: Optional[float] = None
     context: Optional[PlanContext] = None
+    #: bail-outs the plan chose: the executor interrupts those running actions on time
+    interrupts: List["Interrupt"] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -76,9 +91,10 @@ class PlannerRepairer:
         self.cache = cache if cache is not None else PlanCache()
         self.epsilon = epsilon
 
-    def solve(self, task: Task, domain_text: str, problem_text: str) -> RepairResult:
-        """Plans ``problem_text`` against ``domain_text``; the plan is checked to consist of
-        the task's ground actions and separated by epsilon."""
+    def solve_raw(self, task: Task, domain_text: str,
+                  problem_text: str) -> Union[PlannerResult, RepairResult]:
+        """The planner's (cached) answer for the texts: a solved PlannerResult as the planner
+        wrote it, or a failed RepairResult saying why."""
         key = hashlib.sha256("\0".join((task.content_hash, self.planner.name,
                                         repr(sorted(self.planner.settings().items())),
                                         domain_text, problem_text)).encode()).hexdigest()
@@ -86,19 +102,31 @@ class PlannerRepairer:
         if result is None:
             result = self.planner.solve_pddl(domain_text, problem_text, self.time_limit,
                                              self.epsilon)
-            if result.solved:
-                try:
-                    result = replace(result, plan=separate(task, result.plan, self.epsilon))
-                except (KeyError, ValueError) as e:
-                    return RepairResult(None, f"the planner's plan does not fit the task: {e}",
-                                        result.time, result)
             self.cache.put(key, result)
         if not result.solved:
             reason = {PlanStatus.TIMEOUT: "planner timeout",
                       PlanStatus.UNSOLVABLE: "no plan exists"}.get(result.status,
                                                                      result.status.value)
             return RepairResult(None, f"{reason}: {result.reason}", result.time, result)
-        return RepairResult(result.plan, "", result.time, result)
+        return result
+
+    def map_plan(self, task: Task, result: PlannerResult, plan: TimeTriggeredPlan
+                 ) -> RepairResult:
+        """``plan`` (from ``result``) checked to consist of the task's ground actions and
+        separated by epsilon."""
+        try:
+            plan = separate(task, plan, self.epsilon)
+        except (KeyError, ValueError) as e:
+            return RepairResult(None, f"the planner's plan does not fit the task: {e}",
+                                result.time, result)
+        return RepairResult(plan, "", result.time, replace(result, plan=plan))
+
+    def solve(self, task: Task, domain_text: str, problem_text: str) -> RepairResult:
+        """Plans ``problem_text`` against ``domain_text`` and maps the plan onto the task."""
+        result = self.solve_raw(task, domain_text, problem_text)
+        if isinstance(result, RepairResult):
+            return result
+        return self.map_plan(task, result, result.plan)
 
 
 class ReplanRepairer(PlannerRepairer):

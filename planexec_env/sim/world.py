@@ -42,6 +42,7 @@ class Running:
     will_fail: bool
     undo_add: int = 0      # facts the start deleted (restored on failure)
     undo_delete: int = 0   # facts the start added (removed on failure)
+    redirect: Optional[tuple] = None  # (add_bits, delete_bits) replacing the end (bail-out)
 
 
 @dataclass(frozen=True)
@@ -159,6 +160,18 @@ class World:
         self._resample_exogenous()
         return events
 
+    def redirect(self, a: int, end_time: float, add_bits: int, delete_bits: int) -> bool:
+        """Interrupts running action ``a`` with a bail-out (paper 001): it now ends at
+        ``end_time`` with these effects instead of its own (its over-all conditions are still
+        checked). False when ``a`` is not running."""
+        r = self.running.get(a)
+        if r is None:
+            return False
+        r.end_time = max(float(end_time), self.time)
+        r.redirect = (add_bits, delete_bits)
+        r.will_fail = False
+        return True
+
     def abort(self, a: int) -> List[WorldEvent]:
         """Cancels a running action: no end effects, its start's facts restored."""
         r = self.running.pop(a, None)
@@ -210,6 +223,10 @@ class World:
     def _end(self, r: Running) -> List[WorldEvent]:
         del self.running[r.action]
         action = self.task.actions[r.action]
+        if r.redirect is not None:  # a bail-out ends the interrupted action its own way
+            add, delete = r.redirect
+            self.props = (self.props & ~delete) | add
+            return [WorldEvent(self.time, "end", r.action, reason="bail-out")]
         if r.will_fail:
             self._undo(r)
             return [WorldEvent(self.time, "failure", r.action, reason="action failed")]

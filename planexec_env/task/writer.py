@@ -16,7 +16,7 @@ def _fmt(x: float) -> str:
 
 def problem_text(task: Task, props: int, values: Sequence[float], *,
                  tils: Iterable[Tuple[float, int, bool]] = (), name: Optional[str] = None,
-                 extra_init: Iterable[str] = ()) -> str:
+                 extra_init: Iterable[str] = (), extra_goals: Iterable[str] = ()) -> str:
     """The task's problem with ``props``/``values`` as the initial state.
 
     ``tils`` are ``(time, prop, value)`` relative to the new initial state (the caller drops
@@ -38,6 +38,7 @@ def problem_text(task: Task, props: int, values: Sequence[float], *,
     goals = [task.propositions[i] for i in task.goal_pos]
     goals += [f"(not {task.propositions[i]})" for i in task.goal_neg]
     goals += [to_pddl(c, task.fluents) for c in task.goal_num]
+    goals += list(extra_goals)
     metric = ""
     if task.metric == "makespan":
         metric = "\n  (:metric minimize (total-time))"

@@ -1,0 +1,258 @@
+"""Bail-out actions (paper 001, "Replanning with Interruptible Actions"): ways to interrupt
+an executing action, proposed by a generator with a lower-level model, with durations that
+depend on when they start.
+
+A :class:`BailoutGenerator` looks at one executing action and returns
+:class:`BailoutOption` s: the facts that hold when the bail-out has ended, and its end time as
+a function of its start time (a :class:`~planexec_env.plans.td_stn.TimeDependentDuration`
+with a constant end time per window, made monotone by the paper's post-processing: it is
+always possible to bail out later, so the end time at ``s`` is the best end over starts
+``>= s``).
+
+:class:`GotoBailouts` is the paper's generator for ``goto_waypoint``: the robot drives the
+straight segment between the waypoints' positions at the speed the PDDL duration implies;
+sample points every ``spacing`` time units along it; a bail-out to waypoint ``C`` started
+while the robot is between samples ``x_{i-1}`` and ``x_i`` drives on to ``x_i`` and then
+straight to ``C``, so it ends at ``t_i + |x_i C| / speed`` after the goto started (paper 001,
+"Office Delivery", steps 1-3). Bailing out to the goto's own destination is continuing it.
+
+Compilation for an off-the-shelf planner (:func:`compile_options`). PDDL2.1 has no
+time-dependent durations, so each option becomes one parameterless action per window,
+``planexec_bailout_<i>_<k>``, enabled by a window fact that TILs add at the window's first
+start and delete at its end, with the window's worst duration (the end time minus the
+window's first start; within a window the end time is constant, so starting later only
+shortens the real duration). It is sound: in any plan the planner returns, the real bail-out
+ends no later than the planned one, and its effects (the robot's location, which no other
+action of that robot can touch while it is interrupting) only come earlier. Every option of
+an executing action needs ``(planexec_interruptible_<i>)`` at its start and deletes it (one
+bail-out per action); continuing is one of the options, and ``(planexec_resolved_<i>)``
+(added at each option's end) is a goal, so the planner always says how the action ends. The
+options keep the interrupted action's over-all conditions as their own.
+
+:class:`BailoutReplanRepairer` plans that task (situated, paper 001's R), maps the chosen
+bail-outs back to :class:`~planexec_env.sim.repair.Interrupt` s that the executor carries out
+at their planned times, and gives the rest of the plan to the executor as usual.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Protocol, Sequence, Tuple
+
+from planexec_env.planning import TimeTriggeredPlan
+from planexec_env.planning.situated import ExecutingAction
+from planexec_env.plans.graph import PlanContext
+from planexec_env.plans.td_stn import TimeDependentDuration
+from planexec_env.sim.repair import Interrupt, RepairRequest, RepairResult
+from planexec_env.task import sexpr
+from planexec_env.task.model import Task, bitset
+
+from .replanner import SituatedReplanRepairer, executing_actions
+
+BAILOUT_PREFIX = "planexec_bailout_"
+
+
+@dataclass(frozen=True)
+class BailoutOption:
+    """One way to end executing ``action``: at the end ``add``/``delete`` (PDDL atoms) hold;
+    ``end`` gives the end time for each start time (absolute)."""
+
+    action: int
+    target: str
+    end: TimeDependentDuration
+    add: Tuple[str, ...]
+    delete: Tuple[str, ...] = ()
+
+
+class BailoutGenerator(Protocol):
+    def options(self, task: Task, executing: ExecutingAction,
+                now: float) -> List[BailoutOption]: ...
+
+
+class GotoBailouts:
+    """Bail-outs for ``goto_waypoint ?r ?from ?to`` (see the module docstring).
+
+    Args:
+        positions: waypoint name -> (x, y) (``DeliveryProblem.positions``).
+        targets: the waypoints one may bail out to (default: every waypoint with a position);
+            the goto's own destination is always one (continuing).
+        spacing: time between sample points along the path (the paper samples every 4 m).
+        schema: the move action's schema name.
+    """
+
+    def __init__(self, positions: Dict[str, Tuple[float, float]],
+                 targets: Optional[Sequence[str]] = None, spacing: float = 4.0,
+                 schema: str = "goto_waypoint"):
+        if spacing <= 0:
+            raise ValueError(f"spacing must be positive, got {spacing}")
+        self.positions = dict(positions)
+        self.targets = list(targets) if targets is not None else list(self.positions)
+        missing = [t for t in self.targets if t not in self.positions]
+        if missing:
+            raise ValueError(f"bail-out targets without a position: {missing}")
+        self.spacing = spacing
+        self.schema = schema
+
+    def options(self, task: Task, executing: ExecutingAction,
+                now: float) -> List[BailoutOption]:
+        action = task.actions[executing.action]
+        if action.schema != self.schema:
+            return []
+        robot, source, dest = action.args
+        if source not in self.positions or dest not in self.positions:
+            return []
+        nominal = executing.expected_end - executing.start
+        if nominal <= 0 or now >= executing.expected_end:
+            return []
+        (ax, ay), (bx, by) = self.positions[source], self.positions[dest]
+        length = math.hypot(bx - ax, by - ay)
+        speed = length / nominal if length > 0 else 1.0
+        samples = [k * self.spacing for k in range(int(nominal // self.spacing) + 1)]
+        if samples[-1] < nominal:
+            samples.append(nominal)
+        elapsed = now - executing.start
+        out = []
+        for target in dict.fromkeys(self.targets + [dest]):
+            cx, cy = self.positions[target]
+            breaks, ends = [], []
+            for prev, t in zip(samples, samples[1:]):
+                if t <= elapsed:
+                    continue
+                f = t / nominal
+                x, y = ax + f * (bx - ax), ay + f * (by - ay)
+                # continuing along the path, or straight on from the sample point
+                leg = nominal - t if target == dest else math.hypot(cx - x, cy - y) / speed
+                breaks.append(executing.start + max(prev, elapsed))
+                ends.append(executing.start + t + leg)
+            if not breaks:
+                continue
+            end = TimeDependentDuration.monotone_envelope(breaks, ends,
+                                                          latest_start=executing.expected_end)
+            add = (f"(robot_at {robot} {target})",)
+            out.append(BailoutOption(executing.action, target, end, add))
+        return out
+
+
+@dataclass
+class CompiledBailouts:
+    """The bail-out options as PDDL for :func:`situated_problem`, and how to map them back."""
+
+    actions: List[list] = field(default_factory=list)
+    init: List[str] = field(default_factory=list)
+    predicates: List[str] = field(default_factory=list)
+    goals: List[str] = field(default_factory=list)
+    windows: Dict[str, Tuple[BailoutOption, int]] = field(default_factory=dict)
+
+
+def _num(x: float) -> str:
+    return f"{round(x, 6):g}" if abs(x) < 1e15 else repr(x)
+
+
+def compile_options(task: Task, options: Sequence[BailoutOption], origin: float,
+                    ) -> CompiledBailouts:
+    """Window actions, facts and goals of the options (module docstring); times relative to
+    ``origin``."""
+    out = CompiledBailouts()
+    by_action: Dict[int, List[BailoutOption]] = {}
+    for option in options:
+        by_action.setdefault(option.action, []).append(option)
+    for i, (a, opts) in enumerate(sorted(by_action.items())):
+        action = task.actions[a]
+        free, resolved = f"planexec_interruptible_{i}", f"planexec_resolved_{i}"
+        out.predicates += [free, resolved]
+        out.init.append(f"({free})")
+        out.goals.append(f"({resolved})")
+        invariant = [sexpr.parse(task.propositions[p]) for p in action.inv_pos]
+        invariant += [["not", sexpr.parse(task.propositions[p])] for p in action.inv_neg]
+        for j, option in enumerate(opts):
+            f = option.end
+            uppers = list(f.breaks[1:]) + [f.latest_start]
+            for k, (lo, hi) in enumerate(zip(f.breaks, uppers)):
+                if hi <= origin:
+                    continue
+                first = max(lo, origin)
+                worst = f.end(first) - first
+                name = f"{BAILOUT_PREFIX}{i}_{j}_{k}"
+                window = f"planexec_window_{i}_{j}_{k}"
+                out.predicates.append(window)
+                out.init.append(f"({window})" if first <= origin else
+                                f"(at {_num(first - origin)} ({window}))")
+                out.init.append(f"(at {_num(hi - origin)} (not ({window})))")
+                conditions = [["at", "start", [window]], ["at", "start", [free]]]
+                conditions += [["over", "all", c] for c in invariant]
+                effects = [["at", "start", ["not", [free]]], ["at", "end", [resolved]]]
+                effects += [["at", "end", sexpr.parse(atom)] for atom in option.add]
+                effects += [["at", "end", ["not", sexpr.parse(atom)]] for atom in option.delete]
+                out.actions.append([":durative-action", name, ":parameters", [],
+                                    ":duration", ["=", "?duration", _num(max(worst, 0.0))],
+                                    ":condition", ["and", *conditions],
+                                    ":effect", ["and", *effects]])
+                out.windows[name] = (option, k)
+    return out
+
+
+class BailoutReplanRepairer(SituatedReplanRepairer):
+    """Situated replanning with bail-outs (paper 001, "Replanning with Interruptible Actions").
+
+    Executing actions the generator has options for are interruptible: they get no end
+    TILs; the planner picks how each ends (continuing is an option). The rest are handled as
+    in :class:`SituatedReplanRepairer`.
+
+    Args:
+        generator: the :class:`BailoutGenerator`.
+        others: as :class:`SituatedReplanRepairer`.
+    """
+
+    def __init__(self, generator: BailoutGenerator, planner="kairos", time_limit: float = 10.0,
+                 cache=None, epsilon: float = 0.001, *, delay: float = 0.0):
+        super().__init__(planner, time_limit, cache, epsilon, delay=delay)
+        self.generator = generator
+        self.name = "situated_bailout"
+
+    def repair(self, request: RepairRequest) -> RepairResult:
+        task = request.task
+        executing = executing_actions(task, request.running, request.now, request.values)
+        origin = request.now + self.delay
+        options: List[BailoutOption] = []
+        for ex in executing:
+            options += self.generator.options(task, ex, origin)
+        interruptible = {o.action for o in options}
+        compiled = compile_options(task, options, origin)
+        problem = self.problem_for(request, [ex for ex in executing
+                                             if ex.action not in interruptible], compiled)
+        steps = []
+        result = self.solve_raw(task, problem.domain, problem.problem)
+        if isinstance(result, RepairResult):
+            return result
+        interrupts, tils = [], list(problem.context.tils)
+        for step in result.plan.steps:
+            if step.action in compiled.windows:
+                option, _ = compiled.windows[step.action]
+                start = origin + step.start
+                end = option.end.end(start)
+                add = bitset(task.prop_index[p] for p in option.add)
+                delete = bitset(task.prop_index[p] for p in option.delete)
+                interrupts.append(Interrupt(start, option.action, option.end.end, add, delete,
+                                            f"{step.action} -> {option.target}"))
+                tils += [(end - origin, task.prop_index[p], True) for p in option.add]
+                tils += [(end - origin, task.prop_index[p], False) for p in option.delete]
+            else:
+                steps.append(step)
+        mapped = self.map_plan(task, result, TimeTriggeredPlan.from_steps(steps))
+        if not mapped.ok:
+            return mapped
+        mapped.origin = origin
+        mapped.context = PlanContext(problem.context.init, tuple(sorted(tils)),
+                                     problem.context.locks, problem.context.not_before)
+        mapped.interrupts = interrupts
+        return mapped
+
+    def problem_for(self, request: RepairRequest, executing, compiled: CompiledBailouts):
+        from planexec_env.planning.situated import situated_problem
+
+        return situated_problem(request.task, request.props, request.values, executing,
+                                request.now, request.tils, delay=self.delay,
+                                extra_actions=compiled.actions, extra_init=compiled.init,
+                                extra_predicates=compiled.predicates,
+                                extra_goals=compiled.goals)
