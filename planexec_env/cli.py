@@ -89,8 +89,6 @@ def _eval(args) -> int:
 
     for name in policies:  # fail before the sweep on an unknown policy
         check_policy_name(name)
-    from pathlib import Path
-
     out = Path(args.out)
     results = out / "results.sqlite"
     keys = len(config.keys())

@@ -14,7 +14,7 @@ from planexec_env.task import load_task
 SCHEMAS = ["goto_waypoint", "localise", "switch_machine_on", "wait_load_at_machine",
            "ask_unload", "wait_unload", "recharge"]
 PREDICATES = ["robot_at", "localised", "machine_on", "carrying_order", "delivery_destination",
-              "unload_requested", "order_delivered", "charging_station"]
+              "unload_requested", "order_delivered", "charging_station", "machine_broken"]
 
 
 def load_text(tmp_path, text):
