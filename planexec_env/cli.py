@@ -155,24 +155,38 @@ def _table(args) -> int:
 
 
 def _situated(args) -> int:
+    from pathlib import Path
+
     from tqdm import tqdm
 
     from training import situated
 
-    from pathlib import Path
-
     out = Path(args.out)
-    cases = situated.fault_cases(out / "tasks", robots=args.robots, instances=args.instances,
-                                 seed=args.seed, planner=args.planner,
-                                 time_limit=args.time_limit)
-    rows = situated.run_sweep(cases, out / "fault_runs.jsonl", planner=args.planner,
-                              time_limit=args.time_limit,
-                              progress=lambda todo: tqdm(todo, desc="replanning cases"))
     text = ""
-    for number, deadlines in ((1, False), (2, True)):
-        title = f"Table {number}: GAT from the failure, {'with' if deadlines else 'no'} deadlines"
-        text += f"### {title}\n\n" + situated.gat_table(rows, deadlines, args.robots) + "\n"
-    (out / "tables_1_2.md").write_text(text)
+    if "1" in args.tables or "2" in args.tables:
+        cases = situated.fault_cases(out / "tasks", robots=args.robots,
+                                     instances=args.instances, seed=args.seed,
+                                     planner=args.planner, time_limit=args.time_limit)
+        rows = situated.run_sweep(cases, out / "fault_runs.jsonl", planner=args.planner,
+                                  time_limit=args.time_limit,
+                                  progress=lambda todo: tqdm(todo, desc="failure cases"))
+        for number, deadlines in ((1, False), (2, True)):
+            title = (f"Table {number}: GAT from the failure, "
+                     f"{'with' if deadlines else 'no'} deadlines")
+            text += f"### {title}\n\n" + situated.gat_table(rows, deadlines, args.robots)
+            text += "\n"
+        (out / "tables_1_2.md").write_text(text)
+    if "3" in args.tables:
+        cases = situated.battery_cases(out / "office", count=args.problems, seed=args.seed,
+                                       time_limit=args.time_limit)
+        rows = situated.run_battery_sweep(
+            cases, out / "battery_runs.jsonl", time_limit=args.time_limit,
+            progress=lambda todo: tqdm(todo, desc="battery cases"))
+        table = ("### Table 3: GAT from the battery drop, waiting (B), situated (R), "
+                 "bail-outs to the dock or to every station\n\n"
+                 + situated.bailout_table(rows))
+        (out / "table_3.md").write_text(table)
+        text += table
     print(text)
     return 0
 
@@ -234,10 +248,13 @@ def build_parser() -> argparse.ArgumentParser:
                                          "vs waiting (B) after a machine failure")
     si.add_argument("--robots", type=lambda s: [int(x) for x in s.split(",")],
                     default=[2, 3, 4], help="fleet sizes (default 2,3,4)")
-    si.add_argument("--instances", type=int, default=10)
+    si.add_argument("--tables", default="1,2,3", help="which of paper 001's tables (1,2,3)")
+    si.add_argument("--instances", type=int, default=10, help="Tables 1/2: instances")
+    si.add_argument("--problems", type=int, default=14, help="Table 3: problems")
     si.add_argument("--seed", type=int, default=0)
     si.add_argument("--planner", choices=["kairos", "lpg"], default="kairos")
-    si.add_argument("--time-limit", type=float, default=30.0, metavar="S")
+    si.add_argument("--time-limit", type=float, default=30.0, metavar="S",
+                    help="seconds per planner call (Table 3 uses LPG-td, see README)")
     si.add_argument("--out", default="results/situated")
     si.set_defaults(run=_situated)
 

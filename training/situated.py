@@ -27,7 +27,7 @@ import math
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Dict, Iterable, List, Optional, Sequence
+from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -208,4 +208,171 @@ def gat_table(rows: List[dict], deadlines: bool, robots: Sequence[int] = (2, 3, 
             avg.append(f"{np.mean([cell(i, n, m) for i in both]):.1f}" if both else "-")
     lines.append("| SOLVED | " + " | ".join(solved) + " |")
     lines.append("| Avg. GAT | " + " | ".join(avg) + " |")
+    return "\n".join(lines) + "\n"
+
+
+# --- Table 3: a battery drop, bail-outs to the dock or to every charging station ---------------
+
+BAILOUT_METHODS = ("B", "R", "dock", "stations")
+#: LPG-td with more restarts than its default: with tight deadlines it otherwise gives up
+#: after a few seconds (Kairos does not find even the first plans of these tasks in 30 s)
+TABLE3_PLANNER = ("lpg", {"extra_args": ["-restarts", "200"]})
+
+
+def table3_planner():
+    from planexec_env.planning import make_planner
+
+    name, settings = TABLE3_PLANNER
+    return make_planner(name, **settings)
+
+
+@dataclass(frozen=True)
+class BatteryCase:
+    """One office-delivery case (paper 001, Table 3): robot r0 delivers, r1 waits at the
+    machine to help load; r0's battery drops to 0 right after its first goto is dispatched,
+    so it must recharge before it can drive again (bail-outs are driven by the low-level
+    controller and cost no modelled battery)."""
+
+    name: str
+    problem_file: str
+    positions: Tuple[Tuple[str, float, float], ...]
+    stations: Tuple[str, ...]
+    deadlines: Tuple[Tuple[str, float], ...]
+    dock: str = "wp0"
+
+
+def battery_cases(folder: Path, count: int = 14, seed: int = 0, planner=None,
+                  time_limit: float = 30.0, locations: int = 6, stations: int = 3,
+                  slack: Tuple[float, float] = (30.0, 120.0)) -> List[BatteryCase]:
+    """``count`` cases with 4 or 5 deliveries, each due ``slack`` (uniform) after the time the
+    fault-free first plan delivers it; the dock ``wp0`` and ``stations - 1`` other waypoints
+    are charging stations. Layouts whose deadline task the planner cannot solve are skipped."""
+    from dataclasses import replace as dc_replace
+
+    planner = planner if planner is not None else table3_planner()
+    folder.mkdir(parents=True, exist_ok=True)
+    cases: List[BatteryCase] = []
+    k = 0
+    while len(cases) < count and k < 4 * count:
+        rng = np.random.default_rng([seed, 3, k])
+        problem = generate(seed + 1000 + k, robots=2, machines=1, locations=locations,
+                           orders=4 + k % 2, name=f"office_{k:02d}")
+        others = sorted(str(w) for w in rng.choice(problem.waypoints[1:], size=stations - 1,
+                                                   replace=False))
+        problem = dc_replace(problem, charging_stations=("wp0", *others))
+        k += 1
+        free = folder / f"{problem.name}_free.pddl"
+        free.write_text(_helper_at_machine(problem.to_pddl(), problem.machines[0]))
+        result = plan_task(load_task(DOMAIN_FILE, free), planner=planner,
+                           time_limit=time_limit)
+        if not result.solved:
+            continue
+        delivered = {s.args[1]: s.end for s in result.plan.steps if s.action == "wait_unload"}
+        deadlines = {w: round(delivered[w] + float(rng.uniform(*slack)), 3)
+                     for w in problem.destinations}
+        timed = problem.with_deadlines(deadlines, name=problem.name)
+        path = folder / f"{timed.name}.pddl"
+        path.write_text(_helper_at_machine(timed.to_pddl(), problem.machines[0]))
+        if not plan_task(load_task(DOMAIN_FILE, path), planner=planner,
+                         time_limit=time_limit).solved:
+            continue
+        cases.append(BatteryCase(timed.name, str(path), tuple(
+            (w, round(x, 4), round(y, 4)) for w, (x, y) in sorted(problem.positions.items())),
+            tuple(problem.charging_stations), tuple(sorted(deadlines.items()))))
+    return cases
+
+
+def _helper_at_machine(text: str, machine: str) -> str:
+    return text.replace("(robot_at r1 wp0)", f"(robot_at r1 {machine})")
+
+
+def run_battery_case(case: BatteryCase, method: str, planner=None,
+                     time_limit: float = 30.0) -> Dict[str, object]:
+    """Executes ``case`` with ``B`` (wait), ``R`` (situated, no bail-outs), ``dock`` or
+    ``stations`` (situated with bail-outs to those targets); one result row."""
+    from baselines import PlanOrderPolicy
+    from baselines.bailout import BailoutReplanRepairer, GotoBailouts
+    from baselines.replanner import SituatedReplanRepairer
+    from planexec_env.envs.dispatch import DispatchEnv
+
+    planner = planner if planner is not None else table3_planner()
+    positions = {w: (x, y) for w, x, y in case.positions}
+    if method in ("B", "R"):
+        repairer = SituatedReplanRepairer(planner, time_limit, wait_for_executing=method == "B")
+    elif method in ("dock", "stations"):
+        targets = [case.dock] if method == "dock" else list(case.stations)
+        repairer = BailoutReplanRepairer(GotoBailouts(positions, targets), planner, time_limit)
+    else:
+        raise ValueError(f"method must be one of {BAILOUT_METHODS}, got {method!r}")
+    env = DispatchEnv([(case.name, str(DOMAIN_FILE), case.problem_file)], stochastic=None,
+                      planner=planner, plan_time_limit=time_limit, repairer=repairer,
+                      max_nodes=2000, max_steps=20000)
+    policy = PlanOrderPolicy(env)
+    obs, info = env.reset(seed=0)
+    ex = env.executor
+    battery = ex.task.fluent_index["(battery r0)"]
+    trigger = None
+    interrupts: List[str] = []
+    t0 = time.perf_counter()
+    while True:
+        action = policy.act(obs, info)
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+        if trigger is None and action < env.WAIT:
+            a = ex.task.actions[int(ex.graph.actions[action])]
+            if a.schema == "goto_waypoint" and a.args[0] == "r0":
+                trigger = ex.now
+                ex.inject(values=[(battery, 0.0)])
+                obs, _, terminated, truncated, info = env.step(env.REPAIR)
+                interrupts = [b.name for b in ex._interrupts]
+                if terminated or truncated:
+                    break
+    solved = bool(info["success"]) and trigger is not None
+    return {"name": case.name, "method": method, "solved": solved,
+            "gat": round(info["gat"] - trigger, 3) if solved else None,
+            "trigger": trigger, "bailouts": interrupts, "replans": info["replans"],
+            "planner_time": round(info["repair_time"], 3),
+            "failure_reason": "" if solved else info["failure_reason"],
+            "wall_time": round(time.perf_counter() - t0, 3)}
+
+
+def run_battery_sweep(cases: Iterable[BatteryCase], out: Path,
+                      methods: Sequence[str] = BAILOUT_METHODS, planner=None,
+                      time_limit: float = 30.0, progress=None) -> List[dict]:
+    """Runs every (case, method) not yet in ``out`` (JSON lines); returns all rows."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rows = read_rows(out)
+    done = {(r["name"], r["method"]) for r in rows}
+    todo = [(c, m) for c in cases for m in methods if (c.name, m) not in done]
+    for case, method in (progress(todo) if progress else todo):
+        try:
+            row = run_battery_case(case, method, planner, time_limit)
+        except ValueError as e:
+            row = {"name": case.name, "method": method, "solved": False, "gat": None,
+                   "failure_reason": f"error: {e}"}
+        with out.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+        rows.append(row)
+    return rows
+
+
+def bailout_table(rows: List[dict], methods: Sequence[str] = BAILOUT_METHODS) -> str:
+    """Markdown in the spirit of paper 001's Table 3: GAT from the battery drop per problem
+    and method ("-": not solved), solved counts, average GAT over the problems all solve."""
+    by = {(r["name"], r["method"]): r for r in rows}
+    names = sorted({r["name"] for r in rows})
+    lines = ["| Problem | " + " | ".join(methods) + " |", "|" + "---|" * (len(methods) + 1)]
+    for name in names:
+        cells = []
+        for m in methods:
+            r = by.get((name, m))
+            cells.append(f"{r['gat']:.1f}" if r and r["solved"] else "-")
+        lines.append(f"| {name.split('_')[1]} | " + " | ".join(cells) + " |")
+    solved = [sum(bool(by.get((n, m), {}).get("solved")) for n in names) for m in methods]
+    lines.append("| SOLVED | " + " | ".join(map(str, solved)) + " |")
+    both = [n for n in names if all(by.get((n, m), {}).get("solved") for m in methods)]
+    avg = [f"{np.mean([by[(n, m)]['gat'] for n in both]):.1f}" if both else "-"
+           for m in methods]
+    lines.append(f"| Avg. GAT ({len(both)} all solve) | " + " | ".join(avg) + " |")
     return "\n".join(lines) + "\n"

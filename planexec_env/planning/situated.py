@@ -105,11 +105,20 @@ def _literal_effects(effect, timing_default: str):
 
 def lock_domain(domain_text: str, locked: Sequence[Tuple[str, bool]], *,
                 wait_fact: bool = False, extra_actions: Sequence[List] = (),
-                extra_predicates: Sequence[str] = (), source: str = "domain") -> str:
+                extra_predicates: Sequence[str] = (), constants: Dict[str, str] = None,
+                source: str = "domain") -> str:
     """The domain with lock predicates for ``locked`` ``(predicate, positive)`` pairs (see
     the module docstring), the ``planexec_go`` gate when ``wait_fact``, and
-    ``extra_actions`` (s-expressions) appended."""
+    ``extra_actions`` (s-expressions) appended; ``constants`` (object -> type) are the
+    objects the extra actions name, declared as the domain's ``:constants``."""
     domain = sexpr.parse(domain_text, source)
+    if constants:
+        declared = []
+        for obj, typ in constants.items():
+            declared += [obj, "-", typ]
+        at = next(k for k, c in enumerate(domain) if isinstance(c, list) and c
+                  and c[0] in (":predicates", ":functions")) if len(domain) > 2 else len(domain)
+        domain.insert(at, [":constants", *declared])
     decls = _predicate_decls(domain)
     predicates = sexpr.section(domain, ":predicates")
     names = {}
@@ -197,14 +206,30 @@ def situated_problem(task: Task, props: int, values: np.ndarray,
             init_extra.append(f"(at {_fmt(round(last_end - origin, 6))} ({GO_FACT}))")
         else:
             init_extra.append(f"({GO_FACT})")
+    constants = _objects_named(task, extra_actions)
     domain = lock_domain(task.domain_pddl, sorted(locked_preds), wait_fact=wait_for_executing,
                          extra_actions=extra_actions, extra_predicates=extra_predicates,
-                         source=task.source[0] or "domain")
+                         constants=constants, source=task.source[0] or "domain")
     future = [(round(t, 6), p, v) for t, p, v in future]
     problem = problem_text(task, state, values, tils=future,
                            name=name or f"{task.name}_situated", extra_init=init_extra,
-                           extra_goals=extra_goals)
+                           extra_goals=extra_goals, constants=constants)
     gate = last_end - origin if wait_for_executing else 0.0
     context = PlanContext(state, tuple(future), tuple(context_locks), not_before=gate)
     return SituatedProblem(domain, problem, origin, context, state, values, lock_tils)
 
+
+
+def _objects_named(task: Task, expressions) -> Dict[str, str]:
+    """The task's objects that ``expressions`` mention (object -> its type)."""
+    found: Dict[str, str] = {}
+
+    def walk(e):
+        if isinstance(e, str):
+            if e in task.objects:
+                found[e] = task.objects[e]
+        else:
+            for x in e:
+                walk(x)
+    walk(list(expressions))
+    return dict(sorted(found.items()))

@@ -57,7 +57,16 @@ def validate(task: Task, plan: TimeTriggeredPlan) -> Validation:
         ground_steps(task, plan)
     except KeyError as e:
         return Validation(False, str(e).strip("'\""))
-    problem = _up_problem(task.domain_pddl, task.problem_pddl)
+    return validate_texts(task.domain_pddl, task.problem_pddl, plan)
+
+
+def validate_texts(domain_text: str, problem_text: str, plan: TimeTriggeredPlan) -> Validation:
+    """Whether ``plan`` solves the PDDL problem given as texts (no compiled Task needed: the
+    replanning tasks of paper 001 add predicates and actions to the domain)."""
+    from unified_planning.engines.plan_validator import TimeTriggeredPlanValidator
+    from unified_planning.engines.results import ValidationResultStatus
+
+    problem = _up_problem(domain_text, problem_text)
     try:
         up_plan = to_up_plan(problem, plan)
     except Exception as e:  # an unknown action or object name

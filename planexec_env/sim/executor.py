@@ -396,11 +396,14 @@ class Executor:
                 out[v] = bool(missing) and not missing & ~coming
         return out
 
-    def inject(self, facts, tils=()) -> List[WorldEvent]:
+    def inject(self, facts=(), tils=(), values=()) -> List[WorldEvent]:
         """A fault the executive learns about now: ``facts`` ``(prop, value)`` change in the
         ground truth and are observed; ``tils`` ``(time, prop, value)`` become known future
-        events (the machine will be fixed at a known time). Raises the triggers they cause."""
+        events (the machine will be fixed at a known time); ``values`` ``(fluent, value)``
+        set numeric fluents (a battery drop). Raises the triggers they cause."""
         events = []
+        for fluent, value in values:
+            self.world.values[fluent] = float(value)
         for prop, value in facts:
             events += self.world.set_fact(prop, value)
         for t, prop, value in tils:

@@ -79,17 +79,23 @@ class PlannerRepairer:
         time_limit: seconds per call (a hard limit: a timeout is a failed repair).
         cache: plan cache (default: an in-memory one per repairer).
         epsilon: separation of mutex happenings in the plans it returns.
+        validate_plans: check every plan with unified-planning's validator against the texts
+            it was planned for (default: for LPG-td only, which returns invalid plans on some
+            tasks with TILs; Kairos' plans are checked by Kairos).
     """
 
     name = "planner"
     needs_idle = True
 
     def __init__(self, planner="kairos", time_limit: float = 10.0,
-                 cache: Optional[PlanCache] = None, epsilon: float = 0.001):
+                 cache: Optional[PlanCache] = None, epsilon: float = 0.001,
+                 validate_plans: Optional[bool] = None):
         self.planner = make_planner(planner) if isinstance(planner, str) else planner
         self.time_limit = time_limit
         self.cache = cache if cache is not None else PlanCache()
         self.epsilon = epsilon
+        self.validate_plans = (self.planner.name == "lpg" if validate_plans is None
+                               else validate_plans)
 
     def solve_raw(self, task: Task, domain_text: str,
                   problem_text: str) -> Union[PlannerResult, RepairResult]:
@@ -102,6 +108,13 @@ class PlannerRepairer:
         if result is None:
             result = self.planner.solve_pddl(domain_text, problem_text, self.time_limit,
                                              self.epsilon)
+            if result.solved and self.validate_plans:
+                from ..planning.validate import validate_texts
+
+                check = validate_texts(domain_text, problem_text, result.plan)
+                if not check:
+                    result = replace(result, status=PlanStatus.CRASH, plan=None,
+                                     reason=f"the planner's plan is invalid: {check.reason}")
             self.cache.put(key, result)
         if not result.solved:
             reason = {PlanStatus.TIMEOUT: "planner timeout",

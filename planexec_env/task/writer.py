@@ -16,14 +16,19 @@ def _fmt(x: float) -> str:
 
 def problem_text(task: Task, props: int, values: Sequence[float], *,
                  tils: Iterable[Tuple[float, int, bool]] = (), name: Optional[str] = None,
-                 extra_init: Iterable[str] = (), extra_goals: Iterable[str] = ()) -> str:
+                 extra_init: Iterable[str] = (), extra_goals: Iterable[str] = (),
+                 constants: Iterable[str] = ()) -> str:
     """The task's problem with ``props``/``values`` as the initial state.
 
     ``tils`` are ``(time, prop, value)`` relative to the new initial state (the caller drops
-    past ones and shifts the rest). The goal and the metric are the task's.
+    past ones and shifts the rest). The goal and the metric are the task's, plus
+    ``extra_goals``; ``constants`` are objects the domain declares.
     """
     by_type = {}
+    constants = set(constants)   # declared by the domain (``:constants``), not again here
     for obj, typ in task.objects.items():
+        if obj in constants:
+            continue
         by_type.setdefault(typ, []).append(obj)
     objects = "\n    ".join(f"{' '.join(objs)} - {typ}" for typ, objs in by_type.items())
     init = list(task.static_facts)
