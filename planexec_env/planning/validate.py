@@ -48,8 +48,6 @@ def to_up_plan(problem, plan: TimeTriggeredPlan):
 
 def validate(task: Task, plan: TimeTriggeredPlan) -> Validation:
     """Whether ``plan`` solves ``task``, by unified-planning's TimeTriggeredPlanValidator."""
-    from unified_planning.engines.plan_validator import TimeTriggeredPlanValidator
-    from unified_planning.engines.results import ValidationResultStatus
 
     from .schedule import ground_steps
 
