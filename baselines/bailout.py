@@ -205,8 +205,10 @@ class BailoutReplanRepairer(SituatedReplanRepairer):
     """
 
     def __init__(self, generator: BailoutGenerator, planner="kairos", time_limit: float = 10.0,
-                 cache=None, epsilon: float = 0.001, *, delay: float = 0.0):
-        super().__init__(planner, time_limit, cache, epsilon, delay=delay)
+                 cache=None, epsilon: float = 0.001, *, delay: float = 0.0,
+                 validate_plans=None):
+        super().__init__(planner, time_limit, cache, epsilon, delay=delay,
+                         validate_plans=validate_plans)
         self.generator = generator
         self.name = "situated_bailout"
 

@@ -35,7 +35,8 @@ class SituatedReplanRepairer(PlannerRepairer):
     """Replans from the dynamic initial state of Figure 1, without waiting (paper 001's R).
 
     Args:
-        planner, time_limit, cache, epsilon: as :class:`~planexec_env.sim.ReplanRepairer`.
+        planner, time_limit, cache, epsilon, validate_plans: as
+            :class:`~planexec_env.sim.repair.PlannerRepairer`.
         wait_for_executing: baseline B: the new plan starts only after every executing action
             has ended (it is still planned while they run).
         delay: the time the new plan allows for planning: its time 0 is ``now + delay`` (the
@@ -46,8 +47,8 @@ class SituatedReplanRepairer(PlannerRepairer):
 
     def __init__(self, planner="kairos", time_limit: float = 10.0, cache=None,
                  epsilon: float = 0.001, *, wait_for_executing: bool = False,
-                 delay: float = 0.0):
-        super().__init__(planner, time_limit, cache, epsilon)
+                 delay: float = 0.0, validate_plans=None):
+        super().__init__(planner, time_limit, cache, epsilon, validate_plans)
         self.wait_for_executing = wait_for_executing
         self.delay = delay
         self.name = "situated_wait" if wait_for_executing else "situated"
