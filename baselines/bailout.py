@@ -37,10 +37,11 @@ at their planned times, and gives the rest of the plan to the executor as usual.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Dict, List, Optional, Protocol, Sequence, Tuple
 
 from planexec_env.planning import TimeTriggeredPlan
+from planexec_env.planning.plan import round_time
 from planexec_env.planning.situated import ExecutingAction
 from planexec_env.plans.graph import PlanContext
 from planexec_env.plans.td_stn import TimeDependentDuration
@@ -192,6 +193,77 @@ def compile_options(task: Task, options: Sequence[BailoutOption], origin: float,
     return out
 
 
+def _shifted(f: TimeDependentDuration, origin: float) -> TimeDependentDuration:
+    """``f`` in the frame of a plan whose time 0 is ``origin``."""
+    return TimeDependentDuration(tuple(b - origin for b in f.breaks), f.durations, f.slopes,
+                                 f.latest_start - origin)
+
+
+def bailout_actions(task: Task, names: Sequence[str], options: Sequence[BailoutOption]
+                    ) -> Task:
+    """``task`` with one ground action per chosen bail-out (schema = the compiled action's
+    name, no parameters): no start effects, the option's effects at its end, the interrupted
+    action's over-all conditions, and the option's global duration bounds. Used to build the
+    plan graph of a plan with bail-outs (cold path); the executor keeps the original task."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from planexec_env.task.model import GroundAction, SnapAction, index_array
+
+    extra = []
+    for name, option in zip(names, options):
+        k = len(task.actions) + len(extra)
+        interrupted = task.actions[option.action]
+        empty = np.zeros(0, dtype=np.int32)
+        start = SnapAction(f"{name}_start", k, "start", empty, empty, empty, empty)
+        end = SnapAction(f"{name}_end", k, "end", empty, empty,
+                         index_array(task.prop_index[p] for p in option.add),
+                         index_array(task.prop_index[p] for p in option.delete))
+        extra.append(GroundAction(k, name, (), True, start, end, interrupted.inv_pos,
+                                  interrupted.inv_neg, interrupted.inv_num,
+                                  option.end.global_bounds()))
+    return replace(task, actions=task.actions + tuple(extra))
+
+
+def retime_with_bailouts(task: Task, plan: TimeTriggeredPlan, chosen: Dict[str, BailoutOption],
+                         origin: float, context: PlanContext, epsilon: float = 0.001):
+    """Schedules and checks a plan with bail-outs by paper 001's Algorithm 1.
+
+    The plan graph of the whole plan (bail-outs as actions of an extended task, so that the
+    steps needing a bail-out's effects get causal edges from its end) gives the STN; each
+    bail-out is a time-dependent action whose start must lie in its option's domain. Returns
+    ``(timestamps by step, graph)``: the earliest start and end of every step with the
+    bail-outs' real durations, or None when no such schedule exists (e.g. a deadline)."""
+    from planexec_env.plans.graph import START, build_plan_graph
+    from planexec_env.plans.td_stn import solve_time_dependent
+
+    names = [s.action for s in plan.steps if s.action in chosen]
+    extended = bailout_actions(task, names, [chosen[n] for n in names])
+    graph = build_plan_graph(extended, plan, epsilon, context)
+    constraints = [(e.source, e.target, e.lb, e.ub) for e in graph.edges]
+    constraints += [(0, v, 0.0, math.inf) for v in range(1, graph.num_nodes)]
+    td = []
+    for v in range(1, graph.num_nodes):
+        if graph.kinds[v] == START:
+            step = plan.steps[int(graph.steps[v])]
+            if step.action in chosen:
+                td.append((v, int(graph.partner[v]), _shifted(chosen[step.action].end, origin)))
+    solution = solve_time_dependent(graph.num_nodes, constraints, td)
+    if solution is None:
+        return None
+    times: Dict[int, Tuple[float, float]] = {}
+    for v in range(1, graph.num_nodes):
+        k = int(graph.steps[v])
+        start, end = times.get(k, (None, None))
+        if graph.kinds[v] == START or start is None and graph.partner[v] < 0:
+            start = float(solution.timestamps[v])
+        if graph.kinds[v] != START:
+            end = float(solution.timestamps[v])
+        times[k] = (start, end)
+    return times, graph
+
+
 class BailoutReplanRepairer(SituatedReplanRepairer):
     """Situated replanning with bail-outs (paper 001, "Replanning with Interruptible Actions").
 
@@ -223,24 +295,32 @@ class BailoutReplanRepairer(SituatedReplanRepairer):
         compiled = compile_options(task, options, origin)
         problem = self.problem_for(request, [ex for ex in executing
                                              if ex.action not in interruptible], compiled)
-        steps = []
         result = self.solve_raw(task, problem.domain, problem.problem)
         if isinstance(result, RepairResult):
             return result
-        interrupts, tils = [], list(problem.context.tils)
-        for step in result.plan.steps:
-            if step.action in compiled.windows:
-                option, _ = compiled.windows[step.action]
-                start = origin + step.start
-                end = option.end.end(start)
+        chosen = {s.action: compiled.windows[s.action][0] for s in result.plan.steps
+                  if s.action in compiled.windows}
+        # the compiled windows' worst durations are what the planner saw; Algorithm 1
+        # schedules the plan with the real (time-dependent) ones and checks it
+        scheduled = retime_with_bailouts(task, result.plan, chosen, origin, problem.context,
+                                         self.epsilon)
+        if scheduled is None:
+            return RepairResult(None, "the plan with bail-outs has no schedule with their "
+                                      "real durations (Algorithm 1)", result.time, result)
+        times, _ = scheduled
+        interrupts, tils, steps = [], list(problem.context.tils), []
+        for k, step in enumerate(result.plan.steps):
+            start, end = times[k]
+            if step.action in chosen:
+                option = chosen[step.action]
                 add = bitset(task.prop_index[p] for p in option.add)
                 delete = bitset(task.prop_index[p] for p in option.delete)
-                interrupts.append(Interrupt(start, option.action, option.end.end, add, delete,
-                                            f"{step.action} -> {option.target}"))
-                tils += [(end - origin, task.prop_index[p], True) for p in option.add]
-                tils += [(end - origin, task.prop_index[p], False) for p in option.delete]
+                interrupts.append(Interrupt(origin + start, option.action, option.end.end, add,
+                                            delete, f"{step.action} -> {option.target}"))
+                tils += [(end, task.prop_index[p], True) for p in option.add]
+                tils += [(end, task.prop_index[p], False) for p in option.delete]
             else:
-                steps.append(step)
+                steps.append(replace(step, start=round_time(start)))
         mapped = self.map_plan(task, result, TimeTriggeredPlan.from_steps(steps))
         if not mapped.ok:
             return mapped

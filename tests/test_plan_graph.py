@@ -109,3 +109,19 @@ def test_networkx_and_dot(graph):
     assert dot.count("color=red") == len(graph.edge_set(DURATION))
     assert dot.count("color=blue") == len(graph.edge_set(INTERFERENCE))
     assert "[14, 14]" in dot and "[0.001, inf]" in dot
+
+
+def test_til_between_start_and_end_bounds_an_over_all_condition(deadline_example):
+    """The destination is removed at 60, while the plan's wait_unload runs 53-68: its over-all
+    condition bounds its end (before 60), so the plan's STN is inconsistent."""
+    from planexec_env.domains.delivery import DOMAIN_FILE
+    from planexec_env.plans.stn import STN
+    from planexec_env.task import load_task
+
+    task = load_task(DOMAIN_FILE, deadline_example(60))
+    plan = separate(task, TimeTriggeredPlan.from_text(PAPER_PLAN), EPS)
+    g = build_plan_graph(task, plan, EPS)
+    bounded = {(short(g, t), ub) for s, t, lb, ub, label in g.edge_set(INTERFERENCE)
+               if s == 0 and ub < INF}
+    assert bounded == {("F+", 60 - EPS), ("G+", 60 - EPS), ("G-", 60 - EPS)}
+    assert not STN(g.num_nodes, [(e.source, e.target, e.lb, e.ub) for e in g.edges]).consistent

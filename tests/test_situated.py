@@ -281,3 +281,36 @@ def test_bailout_makes_a_deadline_reachable(deadline_example):
     bailed = [e for e in ex.events if e.kind == "end" and e.reason == "bail-out"]
     assert bailed and min(e.time for e in bailed) < 10.0   # earlier than the drive's end
     assert ex.world.props >> task.prop_index["(order_delivered wp1)"] & 1
+
+
+def test_algorithm1_schedules_and_checks_a_plan_with_a_bailout(deadline_example):
+    """The planner saw the bail-out's worst duration in its window (14.225 from t = 1);
+    Algorithm 1 gives the real end (4 + |x(4) m0| = 15.225 absolute, 14.225 in the plan's
+    frame) and moves the load to just after it. A deadline the plan cannot meet with the
+    real durations makes it fail the check."""
+    from baselines.bailout import GotoBailouts, retime_with_bailouts
+
+    task = load_task(DOMAIN_FILE, deadline_example(500))  # (delivery_destination wp1) dynamic
+    goto = task.action("goto_waypoint", ["r0", "wp1", "wp0"])
+    [m0] = [o for o in GotoBailouts(POSITIONS).options(
+        task, ExecutingAction(goto.index, 0.0, 10.0), 1.0) if o.target == "m0"]
+    plan = TimeTriggeredPlan.from_text("""0.000: (planexec_bailout_0_0_0) [14.300]
+0.000: (goto_waypoint r1 wp0 m0) [9.000]
+9.001: (switch_machine_on r1 m0) [5.000]
+14.301: (wait_load_at_machine r1 r0 m0) [15.000]
+29.302: (goto_waypoint r1 m0 wp1) [14.000]
+43.303: (ask_unload r1 wp1) [5.000]
+48.304: (wait_unload r1 wp1) [15.000]""")
+    props, _ = _start_state(task, ("goto_waypoint", ["r0", "wp1", "wp0"]))
+    dest = task.prop_index["(delivery_destination wp1)"]
+    mx, my = POSITIONS["m0"]
+    real_end = 4.0 + ((6.0 - mx) ** 2 + my ** 2) ** 0.5 - 1.0
+    chosen = {"planexec_bailout_0_0_0": m0}
+    times, _ = retime_with_bailouts(task, plan, chosen, 1.0,
+                                    PlanContext(props, ((65.0, dest, False),)))
+    k = {s.action: i for i, s in enumerate(plan.steps)}   # steps come sorted by time
+    assert times[k["planexec_bailout_0_0_0"]] == pytest.approx((0.0, real_end))
+    assert times[k["wait_load_at_machine"]][0] == pytest.approx(real_end + 0.001)
+    assert times[k["wait_unload"]][1] == pytest.approx(real_end + 0.001 + 49.003)  # < 65
+    assert retime_with_bailouts(task, plan, chosen, 1.0,
+                                PlanContext(props, ((60.0, dest, False),))) is None

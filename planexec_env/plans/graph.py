@@ -336,13 +336,19 @@ def _edges(task: Task, graph: PlanGraph, eps: float, context: PlanContext) -> Li
             if _interferes(views[u], views[v]):
                 add(u, v, eps, INF, INTERFERENCE)
 
-    # TIL threats: a TIL that would falsify a node's condition after the node's time
+    # TIL threats: a TIL that would falsify a node's condition after the node's time; for
+    # an over-all condition, after its action's start (the action must end before it)
     for v in range(1, n_nodes):
         view = views[v]
         t_v = graph.times[v]
+        overall = 0
+        if graph.kinds[v] == END:
+            action = task.actions[graph.actions[v]]
+            overall = bitset(action.inv_pos) | bitset(action.inv_neg)
         for p in _bits(view.pos | view.neg):
             threats = tils_del if view.pos >> p & 1 else tils_add
-            later = [t for t in threats.get(p, []) if t >= t_v]
+            since = graph.times[graph.partner[v]] if overall >> p & 1 else t_v
+            later = [t for t in threats.get(p, []) if t >= since]
             if later:
                 add(0, v, 0.0, min(later) - eps, INTERFERENCE)
 
