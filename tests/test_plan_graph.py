@@ -84,19 +84,6 @@ def test_figure_3_adaptable_pop(graph):
         (c, graph.partner[c])}
 
 
-def test_til_deadline_bounds_the_nodes(deadline_example, example_task):
-    from planexec_env.domains.delivery import DOMAIN_FILE
-    from planexec_env.task import load_task
-
-    task = load_task(DOMAIN_FILE, deadline_example(100))
-    plan = separate(task, TimeTriggeredPlan.from_text(PAPER_PLAN), EPS)
-    g = build_plan_graph(task, plan, EPS)
-    bounded = {(short(g, t), ub) for s, t, lb, ub, label in g.edge_set(INTERFERENCE)
-               if s == 0 and ub < INF}
-    # ask_unload needs the destination at start; wait_unload over all: both of its nodes
-    assert bounded == {("F+", 100 - EPS), ("G+", 100 - EPS), ("G-", 100 - EPS)}
-
-
 def test_networkx_and_dot(graph):
     g = graph.to_networkx()
     assert g.number_of_nodes() == graph.num_nodes
@@ -111,17 +98,21 @@ def test_networkx_and_dot(graph):
     assert "[14, 14]" in dot and "[0.001, inf]" in dot
 
 
-def test_til_between_start_and_end_bounds_an_over_all_condition(deadline_example):
-    """The destination is removed at 60, while the plan's wait_unload runs 53-68: its over-all
-    condition bounds its end (before 60), so the plan's STN is inconsistent."""
+
+@pytest.mark.parametrize("deadline, consistent", [(100, True), (60, False)])
+def test_til_deadline_bounds_the_nodes(deadline_example, deadline, consistent):
+    """ask_unload needs the destination at start, wait_unload over all: a TIL removing it
+    bounds both nodes of wait_unload and ask_unload's start. At 60 it falls inside the plan's
+    wait_unload (53-68): the end must still come before it, so the STN is inconsistent."""
     from planexec_env.domains.delivery import DOMAIN_FILE
     from planexec_env.plans.stn import STN
     from planexec_env.task import load_task
 
-    task = load_task(DOMAIN_FILE, deadline_example(60))
+    task = load_task(DOMAIN_FILE, deadline_example(deadline))
     plan = separate(task, TimeTriggeredPlan.from_text(PAPER_PLAN), EPS)
     g = build_plan_graph(task, plan, EPS)
     bounded = {(short(g, t), ub) for s, t, lb, ub, label in g.edge_set(INTERFERENCE)
                if s == 0 and ub < INF}
-    assert bounded == {("F+", 60 - EPS), ("G+", 60 - EPS), ("G-", 60 - EPS)}
-    assert not STN(g.num_nodes, [(e.source, e.target, e.lb, e.ub) for e in g.edges]).consistent
+    assert bounded == {("F+", deadline - EPS), ("G+", deadline - EPS), ("G-", deadline - EPS)}
+    stn = STN(g.num_nodes, [(e.source, e.target, e.lb, e.ub) for e in g.edges])
+    assert stn.consistent == consistent

@@ -144,17 +144,19 @@ def run_case(case: FaultCase, method: str, planner: str = "kairos",
             "wall_time": round(time.perf_counter() - t0, 3)}
 
 
-def run_sweep(cases: Iterable[FaultCase], out: Path, methods: Sequence[str] = METHODS,
-              planner: str = "kairos", time_limit: float = 30.0, progress=None) -> List[dict]:
-    """Runs every (case, method) not yet in ``out`` (JSON lines); returns all rows."""
+def sweep(run, cases: Iterable, out: Path, methods: Sequence[str], progress=None,
+          **kwargs) -> List[dict]:
+    """Runs ``run(case, method, **kwargs)`` for every (case, method) not yet in ``out`` (JSON
+    lines, one row appended as each run ends); returns all rows. A ValueError (e.g. a plan
+    too large for the env) becomes a failed row, not a crash."""
     out.parent.mkdir(parents=True, exist_ok=True)
     rows = read_rows(out)
     done = {(r["name"], r["method"]) for r in rows}
     todo = [(c, m) for c in cases for m in methods if (c.name, m) not in done]
     for case, method in (progress(todo) if progress else todo):
         try:
-            row = run_case(case, method, planner, time_limit)
-        except ValueError as e:  # e.g. a plan too large for the env: a row, not a crash
+            row = run(case, method, **kwargs)
+        except ValueError as e:
             row = {**asdict(case), "method": method, "solved": False, "gat": None,
                    "replans": 0, "planner_time": 0.0, "failure_reason": f"error: {e}",
                    "wall_time": 0.0}
@@ -162,6 +164,13 @@ def run_sweep(cases: Iterable[FaultCase], out: Path, methods: Sequence[str] = ME
             f.write(json.dumps(row) + "\n")
         rows.append(row)
     return rows
+
+
+def run_sweep(cases: Iterable[FaultCase], out: Path, methods: Sequence[str] = METHODS,
+              planner: str = "kairos", time_limit: float = 30.0, progress=None) -> List[dict]:
+    """Tables 1/2: every (case, method) not yet in ``out``; returns all rows."""
+    return sweep(run_case, cases, out, methods, progress, planner=planner,
+                 time_limit=time_limit)
 
 
 def read_rows(path: Path) -> List[dict]:
@@ -340,21 +349,9 @@ def run_battery_case(case: BatteryCase, method: str, planner=None,
 def run_battery_sweep(cases: Iterable[BatteryCase], out: Path,
                       methods: Sequence[str] = BAILOUT_METHODS, planner=None,
                       time_limit: float = 30.0, progress=None) -> List[dict]:
-    """Runs every (case, method) not yet in ``out`` (JSON lines); returns all rows."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    rows = read_rows(out)
-    done = {(r["name"], r["method"]) for r in rows}
-    todo = [(c, m) for c in cases for m in methods if (c.name, m) not in done]
-    for case, method in (progress(todo) if progress else todo):
-        try:
-            row = run_battery_case(case, method, planner, time_limit)
-        except ValueError as e:
-            row = {"name": case.name, "method": method, "solved": False, "gat": None,
-                   "failure_reason": f"error: {e}"}
-        with out.open("a") as f:
-            f.write(json.dumps(row) + "\n")
-        rows.append(row)
-    return rows
+    """Table 3: every (case, method) not yet in ``out``; returns all rows."""
+    return sweep(run_battery_case, cases, out, methods, progress, planner=planner,
+                 time_limit=time_limit)
 
 
 def bailout_table(rows: List[dict], methods: Sequence[str] = BAILOUT_METHODS) -> str:
