@@ -314,3 +314,14 @@ def test_algorithm1_schedules_and_checks_a_plan_with_a_bailout(deadline_example)
     assert times[k["wait_unload"]][1] == pytest.approx(real_end + 0.001 + 49.003)  # < 65
     assert retime_with_bailouts(task, plan, chosen, 1.0,
                                 PlanContext(props, ((60.0, dest, False),))) is None
+
+
+def test_registry_has_the_situated_baselines():
+    import baselines
+
+    for name, waits in (("rp_situated", False), ("rp_wait", True)):
+        spec = baselines.spec(name)
+        repairer = spec.repairer(planner="kairos", time_limit=5)
+        assert isinstance(repairer, SituatedReplanRepairer)
+        assert repairer.wait_for_executing == waits and not repairer.needs_idle
+        assert spec.policy is PlanOrderPolicy

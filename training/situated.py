@@ -354,9 +354,11 @@ def run_battery_sweep(cases: Iterable[BatteryCase], out: Path,
                  time_limit=time_limit)
 
 
-def bailout_table(rows: List[dict], methods: Sequence[str] = BAILOUT_METHODS) -> str:
+def bailout_table(rows: List[dict], methods: Sequence[str] = BAILOUT_METHODS,
+                  compare: Sequence[str] = ("dock", "stations")) -> str:
     """Markdown in the spirit of paper 001's Table 3: GAT from the battery drop per problem
-    and method ("-": not solved), solved counts, average GAT over the problems all solve."""
+    and method ("-": not solved), solved counts, and the average GAT over the problems that
+    all of ``compare`` solve."""
     by = {(r["name"], r["method"]): r for r in rows}
     names = sorted({r["name"] for r in rows})
     lines = ["| Problem | " + " | ".join(methods) + " |", "|" + "---|" * (len(methods) + 1)]
@@ -368,8 +370,9 @@ def bailout_table(rows: List[dict], methods: Sequence[str] = BAILOUT_METHODS) ->
         lines.append(f"| {name.split('_')[1]} | " + " | ".join(cells) + " |")
     solved = [sum(bool(by.get((n, m), {}).get("solved")) for n in names) for m in methods]
     lines.append("| SOLVED | " + " | ".join(map(str, solved)) + " |")
-    both = [n for n in names if all(by.get((n, m), {}).get("solved") for m in methods)]
-    avg = [f"{np.mean([by[(n, m)]['gat'] for n in both]):.1f}" if both else "-"
-           for m in methods]
-    lines.append(f"| Avg. GAT ({len(both)} all solve) | " + " | ".join(avg) + " |")
+    both = [n for n in names if all(by.get((n, m), {}).get("solved") for m in compare)]
+    avg = [f"{np.mean([by[(n, m)]['gat'] for n in both]):.1f}" if both and m in compare
+           else "" for m in methods]
+    lines.append(f"| Avg. GAT ({len(both)} solved by {' & '.join(compare)}) | "
+                 + " | ".join(avg) + " |")
     return "\n".join(lines) + "\n"
