@@ -1,0 +1,10 @@
+; Paper 002's running example: a1 carries p1 from c1 to c2; p2 (at c1) has to go to c3.
+(define (problem zeno_example)
+  (:domain zenotravel)
+  (:objects a1 - aircraft p1 p2 - person c1 c2 c3 - city)
+  (:init (located a1 c1) (located p1 c1) (located p2 c1)
+         (= (fuel a1) 30) (= (capacity a1) 100) (= (slow-burn a1) 1)
+         (= (total-fuel-used) 0) (= (onboard a1) 0)
+         (= (distance c1 c2) 20) (= (distance c2 c1) 20) (= (distance c1 c3) 40)
+         (= (distance c3 c1) 40) (= (distance c2 c3) 25) (= (distance c3 c2) 25))
+  (:goal (and (located p1 c2) (located p2 c3))))
