@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Dict, Optional
 
 from .dispatchers import MaxProbabilityPolicy, PlanOrderPolicy
+from .macro_repair import clma, lpg_adapt, spma
 from .replanner import SituatedReplanRepairer, situated, situated_wait
 
 
@@ -39,6 +40,15 @@ BASELINES: Dict[str, BaselineSpec] = {
     "rp_wait": BaselineSpec(
         "rp_wait", PlanOrderPolicy, situated_wait,
         description="paper 001 B: RP, planned while actions execute, started after they end"),
+    "clma": BaselineSpec(
+        "clma", PlanOrderPolicy, clma,
+        description="paper 002: RP, repairing the remaining plan with causal-link macros"),
+    "spma": BaselineSpec(
+        "spma", PlanOrderPolicy, spma,
+        description="paper 002: RP, repairing with prefix/suffix macros (K = 6)"),
+    "lpg_adapt": BaselineSpec(
+        "lpg_adapt", PlanOrderPolicy, lpg_adapt,
+        description="paper 002's comparison: RP, repairing with LPG-td -input_plan"),
 }
 
 

@@ -97,14 +97,18 @@ class Executor:
     def now(self) -> float:
         return self.world.time
 
+    def _prepare(self, plan: TimeTriggeredPlan, context: Optional[PlanContext] = None):
+        """The plan graph, adaptable POP and order problem of a plan; ValueError when the
+        plan's temporal constraints are inconsistent (nothing installed)."""
+        graph = self._widen(build_plan_graph(self.task, plan, self.epsilon, context))
+        pop = graph.adaptable()
+        return graph, pop, OrderProblem.from_graph(pop)
+
     def _install(self, plan: TimeTriggeredPlan, offset: float,
-                 context: Optional[PlanContext] = None) -> None:
+                 context: Optional[PlanContext] = None, prepared=None) -> None:
+        self.graph, self.pop, self.order_problem = prepared or self._prepare(plan, context)
         self.plan = plan
         self.offset = offset
-        self.graph: PlanGraph = self._widen(build_plan_graph(self.task, plan, self.epsilon,
-                                                             context))
-        self.pop = self.graph.adaptable()
-        self.order_problem = OrderProblem.from_graph(self.pop)
         n = self.graph.num_nodes
         self.status = np.full(n, PENDING, dtype=np.int8)
         self.status[0] = DONE
@@ -289,6 +293,14 @@ class Executor:
             return ranks.tolist()
         return self._cached("tie_rank", compute)
 
+    def pending_actions(self) -> tuple:
+        """The ground actions of the plan's steps not started yet, in planned order."""
+        g = self.graph
+        nodes = [n for n in range(1, g.num_nodes) if self._startlike[n] and
+                 self.status[n] == PENDING]
+        nodes.sort(key=lambda n: (g.times[n], n))
+        return tuple(int(g.actions[n]) for n in nodes)
+
     def running_nodes(self) -> List[int]:
         return [n for n in range(1, self.graph.num_nodes) if self.status[n] == EXECUTING]
 
@@ -364,7 +376,7 @@ class Executor:
         request = RepairRequest(
             self.task, self.belief.believed_props(), self.world.values.copy(),
             [(a, r.start_time) for a, r in self.world.running.items()], self.plan, self.now,
-            self.world.future_tils())
+            self.world.future_tils(), self.pending_actions())
         result = self.repairer.repair(request)
         self.metrics.replans += 1
         self.metrics.replan_causes[cause] = self.metrics.replan_causes.get(cause, 0) + 1
@@ -377,7 +389,12 @@ class Executor:
             if context is None:
                 context = PlanContext(request.props, tuple(
                     (t - self.now, p, v) for t, p, v in request.tils if t > self.now))
-            self._install(result.plan, origin, context)
+            try:
+                prepared = self._prepare(result.plan, context)
+            except ValueError as e:  # e.g. a repaired plan that misses a deadline
+                return RepairResult(None, f"the repaired plan cannot be executed: {e}",
+                                    result.compute_time, result.planner_result)
+            self._install(result.plan, origin, context, prepared)
             self._interrupts = sorted(result.interrupts, key=lambda b: b.time)
         return result
 

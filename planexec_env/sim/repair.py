@@ -29,6 +29,9 @@ class RepairRequest:
     plan: Optional[TimeTriggeredPlan]   # the current plan (relative times)
     now: float
     tils: List[Tuple[float, int, bool]] = field(default_factory=list)  # future, absolute
+    #: the current plan's steps not started yet, as ground actions in planned order (what
+    #: plan repair reuses, paper 002)
+    pending: Tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -151,12 +151,14 @@ def simulate(task: Task, actions: Sequence[int]) -> Tuple[bool, int, np.ndarray,
     return True, props, values, -1
 
 
-def retime(task: Task, actions: Sequence[int], epsilon: float = 0.001, start: float = 0.0):
-    """A time-triggered plan for a sequence of ground actions (see the module docstring)."""
+def retime(task: Task, actions: Sequence[int], epsilon: float = 0.001, start: float = 0.0,
+           values=None):
+    """A time-triggered plan for a sequence of ground actions (see the module docstring);
+    durations are read in ``values`` (default: the initial state's) as the sequence goes."""
     from ..planning.plan import PlanStep, TimeTriggeredPlan, round_time
 
     view = sequential_view(task)
-    values = task.init_values.copy()
+    values = task.init_values.copy() if values is None else np.array(values, dtype=float)
     props = task.init_bits()
     ends: List[float] = []
     steps = []
