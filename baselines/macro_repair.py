@@ -197,7 +197,9 @@ def _reaches_goal(task: Task, actions: Sequence[int], props: int, values) -> boo
 class LpgAdaptRepairer(PlannerRepairer):
     """LPG-ADAPT (Fox et al. 2006; paper 002's comparison system): LPG-td's ``-input_plan``
     repairs the remaining plan (re-timed from the observed state) on the temporal task, with
-    the future TILs shifted.
+    the future TILs shifted. The problem goes without its metric: LPG-td 1.4 with
+    ``-input_plan`` dies (SIGSEGV) on an expression metric such as ZenoTravel's
+    ``(minimize (total-fuel-used))``.
 
     Args: as :class:`~planexec_env.sim.repair.PlannerRepairer`; ``planner`` must be LPG-td.
     """
@@ -217,7 +219,7 @@ class LpgAdaptRepairer(PlannerRepairer):
         task = request.task
         tils = [(t - request.now, p, v) for t, p, v in request.tils if t > request.now]
         text = problem_text(task, request.props, request.values, tils=tils,
-                            name=f"{task.name}_adapt")
+                            name=f"{task.name}_adapt", metric=False)
         old = retime(task, list(request.pending), self.epsilon, values=request.values)
         result = self.planner.adapt(task.domain_pddl, text, old, self.time_limit)
         if not result.solved:

@@ -191,6 +191,27 @@ def _situated(args) -> int:
     return 0
 
 
+def _macro_repair(args) -> int:
+    from pathlib import Path
+
+    from tqdm import tqdm
+
+    from training import macro_experiments as mx
+
+    out = Path(args.out)
+    cases = mx.repair_cases(out / "cases", instances=args.instances,
+                            per_instance=args.cases, seed=args.seed)
+    rows = mx.run_cases(cases, out / "repair_runs.jsonl", time_limit=args.time_limit,
+                        progress=lambda todo: tqdm(todo, desc="repair runs"))
+    text = ("### Table 1 (ZenoTravel): IPC scores\n\n" + mx.scores_table(rows)
+            + "\n### Figure 2 (ZenoTravel): % of cases solved by cpu time\n\n"
+            + mx.time_histogram(rows))
+    (out / "table_1.md").write_text(text)
+    mx.plot_histogram(rows, out / "figure_2.png")
+    print(text)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="planexec", description=(
         "Robust execution of PDDL2.1 temporal plans as RL environments."))
@@ -257,6 +278,15 @@ def build_parser() -> argparse.ArgumentParser:
                     help="seconds per planner call (Table 3 uses LPG-td, see README)")
     si.add_argument("--out", default="results/situated")
     si.set_defaults(run=_situated)
+
+    mr = sub.add_parser("macro-repair", help="paper 002's Table 1 and Figure 2: CLMA, SPMA, "
+                                             "LPG-ADAPT, replanning on ZenoTravel repair cases")
+    mr.add_argument("--instances", type=int, default=10)
+    mr.add_argument("--cases", type=int, default=3, help="perturbations per instance")
+    mr.add_argument("--seed", type=int, default=0)
+    mr.add_argument("--time-limit", type=float, default=30.0, metavar="S")
+    mr.add_argument("--out", default="results/macro_repair")
+    mr.set_defaults(run=_macro_repair)
 
     table = sub.add_parser("table", help="Table 4a from a results file")
     table.add_argument("results", help="a results.sqlite, or the directory holding it")

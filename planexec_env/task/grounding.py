@@ -380,8 +380,10 @@ def _metric(g: _Grounder, problem):
     for m in problem.quality_metrics:
         if isinstance(m, metrics.MinimizeMakespan):
             return "makespan"
-        if isinstance(m, (metrics.MinimizeExpressionOnPlan, metrics.MaximizeExpressionOnPlan)):
-            sense = "minimize" if isinstance(m, metrics.MinimizeExpressionOnPlan) else "maximize"
+        if isinstance(m, (metrics.MinimizeExpressionOnFinalState,
+                          metrics.MaximizeExpressionOnFinalState)):
+            sense = ("minimize" if isinstance(m, metrics.MinimizeExpressionOnFinalState)
+                     else "maximize")
             return (sense, g.numeric(m.expression, {}))
         return repr(m)
     return None

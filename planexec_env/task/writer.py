@@ -17,12 +17,13 @@ def _fmt(x: float) -> str:
 def problem_text(task: Task, props: int, values: Sequence[float], *,
                  tils: Iterable[Tuple[float, int, bool]] = (), name: Optional[str] = None,
                  extra_init: Iterable[str] = (), extra_goals: Iterable[str] = (),
-                 constants: Iterable[str] = ()) -> str:
+                 constants: Iterable[str] = (), metric: bool = True) -> str:
     """The task's problem with ``props``/``values`` as the initial state.
 
     ``tils`` are ``(time, prop, value)`` relative to the new initial state (the caller drops
     past ones and shifts the rest). The goal and the metric are the task's, plus
-    ``extra_goals``; ``constants`` are objects the domain declares.
+    ``extra_goals``; ``constants`` are objects the domain declares; ``metric=False`` leaves
+    the metric out.
     """
     by_type = {}
     constants = set(constants)   # declared by the domain (``:constants``), not again here
@@ -44,12 +45,13 @@ def problem_text(task: Task, props: int, values: Sequence[float], *,
     goals += [f"(not {task.propositions[i]})" for i in task.goal_neg]
     goals += [to_pddl(c, task.fluents) for c in task.goal_num]
     goals += list(extra_goals)
-    metric = ""
-    if task.metric == "makespan":
-        metric = "\n  (:metric minimize (total-time))"
-    elif isinstance(task.metric, tuple):
-        metric = f"\n  (:metric {task.metric[0]} {to_pddl(task.metric[1], task.fluents)})"
+    metric_text = ""
+    if metric and task.metric == "makespan":
+        metric_text = "\n  (:metric minimize (total-time))"
+    elif metric and isinstance(task.metric, tuple):
+        metric_text = (f"\n  (:metric {task.metric[0]} "
+                       f"{to_pddl(task.metric[1], task.fluents)})")
     init_text = "\n    ".join(init)
     return (f"(define (problem {name or task.name})\n  (:domain {task.domain_name})\n"
             f"  (:objects\n    {objects})\n  (:init\n    {init_text})\n"
-            f"  (:goal (and {' '.join(goals)})){metric})\n")
+            f"  (:goal (and {' '.join(goals)})){metric_text})\n")
