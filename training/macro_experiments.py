@@ -39,9 +39,11 @@ from planexec_env.task import load_task
 from .situated import read_rows, sweep
 
 SYSTEMS = ("clma", "spma", "lpg_adapt", "scratch", "scratch_grounded")
-#: instance k: (cities, planes, people); the paper takes the 10 hardest IPC instances
+#: instance k: (cities, planes, people); the paper takes the 10 hardest IPC instances. The
+#: first 10 are the default run; 10-14 are larger (``--instances 15``)
 SIZES = ((5, 2, 4), (6, 2, 5), (6, 3, 6), (7, 3, 7), (8, 3, 8), (8, 4, 9), (9, 4, 10),
-         (10, 4, 11), (10, 5, 12), (11, 5, 13))
+         (10, 4, 11), (10, 5, 12), (11, 5, 13), (12, 5, 14), (13, 6, 16), (14, 6, 17),
+         (15, 7, 19), (16, 7, 21))
 
 
 @dataclass(frozen=True)
