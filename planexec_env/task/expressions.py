@@ -76,6 +76,16 @@ def holds(condition: Comparison, values: Sequence[float]) -> bool:
     return bool(_COMPARE[cmp](evaluate(left, values), evaluate(right, values)))
 
 
+def substitute(expr: Expr, env) -> Expr:
+    """``expr`` with every fluent ``f`` in ``env`` (a mapping) replaced by ``env[f]``."""
+    tag = expr[0]
+    if tag == "c":
+        return expr
+    if tag == "f":
+        return env.get(expr[1], expr)
+    return (tag,) + tuple(substitute(e, env) for e in expr[1:])
+
+
 def simplify(expr: Expr) -> Expr:
     """Folds constant subexpressions."""
     tag = expr[0]

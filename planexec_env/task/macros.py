@@ -32,7 +32,7 @@ from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .expressions import Comparison, Expr, fluents_of, holds, simplify
+from .expressions import Comparison, Expr, fluents_of, holds, simplify, substitute
 from .model import NumericEffect, Task, bits_of
 
 CONST = -1   # the key of the constant term in a linear form
@@ -93,16 +93,6 @@ def normal(expr: Expr) -> Expr:
     """The canonical form of a linear expression; others with constants folded."""
     form = linear(expr)
     return simplify(expr) if form is None else from_linear(form)
-
-
-def substitute(expr: Expr, env: Dict[int, Expr]) -> Expr:
-    """``expr`` with every fluent ``f`` in ``env`` replaced by ``env[f]``."""
-    tag = expr[0]
-    if tag == "c":
-        return expr
-    if tag == "f":
-        return env.get(expr[1], expr)
-    return (tag,) + tuple(substitute(e, env) for e in expr[1:])
 
 
 @dataclass(frozen=True, eq=False)

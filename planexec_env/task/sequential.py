@@ -26,7 +26,7 @@ from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
 
-from .expressions import Comparison, Expr, fluents_of, holds, simplify
+from .expressions import Comparison, Expr, fluents_of, holds, simplify, substitute
 from .model import NumericEffect, Task, bitset, index_array
 
 
@@ -78,17 +78,8 @@ class SequentialAction:
                     or other.fluents_written & self.fluents_read)
 
 
-def _substitute(expr: Expr, env: Dict[int, Expr]) -> Expr:
-    tag = expr[0]
-    if tag == "c":
-        return expr
-    if tag == "f":
-        return env.get(expr[1], expr)
-    return (tag,) + tuple(_substitute(e, env) for e in expr[1:])
-
-
 def _effect_value(eff: NumericEffect, current: Expr, env: Dict[int, Expr]) -> Expr:
-    amount = _substitute(eff.expr, env)
+    amount = substitute(eff.expr, env)
     if eff.kind == "assign":
         return amount
     return simplify(("+" if eff.kind == "increase" else "-", current, amount))
