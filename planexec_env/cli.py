@@ -199,12 +199,14 @@ def _macro_repair(args) -> int:
     from training import macro_experiments as mx
 
     out = Path(args.out)
-    cases = mx.repair_cases(out / "cases", instances=args.instances,
-                            per_instance=args.cases, seed=args.seed)
+    cases = []
+    for domain in args.domains.split(","):
+        cases += mx.repair_cases(out / "cases", instances=args.instances,
+                                 per_instance=args.cases, seed=args.seed, domain=domain)
     rows = mx.run_cases(cases, out / "repair_runs.jsonl", time_limit=args.time_limit,
                         progress=lambda todo: tqdm(todo, desc="repair runs"))
-    text = ("### Table 1 (ZenoTravel): IPC scores\n\n" + mx.scores_table(rows)
-            + "\n### Figure 2 (ZenoTravel): % of cases solved by cpu time\n\n"
+    text = ("### Table 1: IPC scores\n\n" + mx.scores_table(rows)
+            + "\n### Figure 2: % of cases solved by cpu time (all domains)\n\n"
             + mx.time_histogram(rows))
     (out / "table_1.md").write_text(text)
     mx.plot_histogram(rows, out / "figure_2.png")
@@ -281,7 +283,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     mr = sub.add_parser("macro-repair", help="paper 002's Table 1 and Figure 2: CLMA, SPMA, "
                                              "LPG-ADAPT, replanning on ZenoTravel repair cases")
-    mr.add_argument("--instances", type=int, default=10)
+    mr.add_argument("--domains", default="zenotravel,driverlog")
+    mr.add_argument("--instances", type=int, default=10, help="instances per domain")
     mr.add_argument("--cases", type=int, default=3, help="perturbations per instance")
     mr.add_argument("--seed", type=int, default=0)
     mr.add_argument("--time-limit", type=float, default=30.0, metavar="S")

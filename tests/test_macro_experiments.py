@@ -51,8 +51,30 @@ def test_ipc_scores_by_hand():
     assert "| coverage | 1.0 | 2.0 |" in mx.scores_table(rows, ("clma", "scratch"))
 
 
-def test_repair_case_runs(tmp_path):
-    [case] = mx.repair_cases(tmp_path, instances=1, per_instance=1)
+def test_driverlog_generator_and_perturbation(tmp_path):
+    from planexec_env.domains import driverlog
+
+    problem = driverlog.generate(0, 5, 2, 2, 3)
+    assert problem.to_pddl() == driverlog.generate(0, 5, 2, 2, 3).to_pddl()
+    # the road network is connected (a spanning tree is drawn first)
+    reach, frontier = {problem.locations[0]}, [problem.locations[0]]
+    while frontier:
+        a = frontier.pop()
+        for (x, y) in problem.links:
+            if x == a and y not in reach:
+                reach.add(y)
+                frontier.append(y)
+    assert reach == set(problem.locations)
+    changed = driverlog.perturb(problem, np.random.default_rng(0))
+    assert changed.changes and changed.to_pddl() != problem.to_pddl()
+    path = tmp_path / "d.pddl"
+    path.write_text(changed.to_pddl())
+    assert load_task(driverlog.DOMAIN_FILE, path).actions
+
+
+@pytest.mark.parametrize("domain", sorted(mx.DOMAINS))
+def test_repair_case_runs(tmp_path, domain):
+    [case] = mx.repair_cases(tmp_path, instances=1, per_instance=1, domain=domain)
     rows = mx.run_cases([case], tmp_path / "runs.jsonl", systems=("clma", "scratch"),
                         time_limit=30)
     assert {r["method"] for r in rows} == {"clma", "scratch"}

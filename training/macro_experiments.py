@@ -1,10 +1,10 @@
-"""Paper 002's experiment in our setting: repair cases on numeric ZenoTravel, solved by CLMA,
-SPMA, LPG-ADAPT and replanning from scratch; IPC scores (Table 1) and the cpu-time
-distribution (Figure 2).
+"""Paper 002's experiment in our setting: repair cases on numeric domains (ZenoTravel,
+DriverLog with fuel), solved by CLMA, SPMA, LPG-ADAPT and replanning from scratch; IPC scores
+(Table 1) and the cpu-time distribution (Figure 2).
 
 A case: a generated instance (sizes growing with the instance number), its plan (Kairos), and
-a perturbation of up to 3 initial facts or resources and up to 3 goals
-(:func:`planexec_env.domains.zenotravel.perturb`). Every system repairs the old plan for the
+a perturbation of up to 3 initial facts or resources and up to 3 goals (each domain
+package's ``perturb``). Every system repairs the old plan for the
 perturbed problem within ``time_limit`` seconds; a result counts only if unified-planning's
 validator accepts it for the perturbed problem.
 
@@ -30,7 +30,7 @@ from typing import Dict, List, Sequence
 
 import numpy as np
 
-from planexec_env.domains.zenotravel import DOMAIN_FILE, generate, perturb
+from planexec_env.domains import driverlog, zenotravel
 from planexec_env.planning import plan_task
 from planexec_env.planning.schedule import ground_steps
 from planexec_env.planning.validate import validate
@@ -39,15 +39,22 @@ from planexec_env.task import load_task
 from .situated import read_rows, sweep
 
 SYSTEMS = ("clma", "spma", "lpg_adapt", "scratch", "scratch_grounded")
-#: instance k: (cities, planes, people); the paper takes the 10 hardest IPC instances. The
-#: first 10 are the default run; 10-14 are larger (``--instances 15``)
-SIZES = ((5, 2, 4), (6, 2, 5), (6, 3, 6), (7, 3, 7), (8, 3, 8), (8, 4, 9), (9, 4, 10),
-         (10, 4, 11), (10, 5, 12), (11, 5, 13), (12, 5, 14), (13, 6, 16), (14, 6, 17),
-         (15, 7, 19), (16, 7, 21))
+#: per domain: its package and the generator arguments of instance k (the paper takes the
+#: 10 hardest IPC instances; the first 10 are the default run, the rest larger)
+DOMAINS = {
+    "zenotravel": (zenotravel, ((5, 2, 4), (6, 2, 5), (6, 3, 6), (7, 3, 7), (8, 3, 8),
+                                (8, 4, 9), (9, 4, 10), (10, 4, 11), (10, 5, 12), (11, 5, 13),
+                                (12, 5, 14), (13, 6, 16), (14, 6, 17), (15, 7, 19),
+                                (16, 7, 21))),
+    "driverlog": (driverlog, ((5, 2, 2, 3), (6, 2, 2, 4), (6, 2, 3, 4), (7, 2, 3, 5),
+                              (7, 3, 3, 5), (8, 3, 3, 6), (8, 3, 4, 6), (9, 3, 4, 7),
+                              (10, 3, 4, 8), (10, 4, 4, 8), (11, 4, 5, 9), (12, 4, 5, 10))),
+}
 
 
 @dataclass(frozen=True)
 class RepairCase:
+    domain: str
     name: str
     original_file: str
     perturbed_file: str
@@ -56,26 +63,31 @@ class RepairCase:
 
 
 def repair_cases(folder: Path, instances: int = 10, per_instance: int = 3, seed: int = 0,
-                 time_limit: float = 60.0) -> List[RepairCase]:
-    """``per_instance`` perturbations of each of the first ``instances`` sizes; instances
-    whose original problem Kairos does not solve within ``time_limit`` are left out."""
+                 time_limit: float = 60.0, domain: str = "zenotravel") -> List[RepairCase]:
+    """``per_instance`` perturbations of each of the first ``instances`` sizes of ``domain``;
+    instances whose original problem Kairos does not solve within ``time_limit`` are left
+    out."""
+    try:
+        package, sizes = DOMAINS[domain]
+    except KeyError:
+        raise ValueError(f"unknown domain {domain!r}; choose one of {sorted(DOMAINS)}") from None
     folder.mkdir(parents=True, exist_ok=True)
     cases = []
-    for k, (cities, planes, people) in enumerate(SIZES[:instances]):
-        problem = generate(seed + k, cities, planes, people, name=f"zeno_{k:02d}")
+    for k, size in enumerate(sizes[:instances]):
+        problem = package.generate(seed + k, *size, name=f"{domain}_{k:02d}")
         original = folder / f"{problem.name}.pddl"
         original.write_text(problem.to_pddl())
-        task = load_task(DOMAIN_FILE, original)
+        task = load_task(package.DOMAIN_FILE, original)
         result = plan_task(task, planner="kairos", time_limit=time_limit)
         if not result.solved:
             continue
         old = tuple((s.action, tuple(s.args)) for s in result.plan.steps)
         rng = np.random.default_rng([seed, k])
         for j in range(per_instance):
-            changed = perturb(problem, rng, name=f"zeno_{k:02d}_case{j}")
+            changed = package.perturb(problem, rng, name=f"{domain}_{k:02d}_case{j}")
             path = folder / f"{changed.name}.pddl"
             path.write_text(changed.to_pddl())
-            cases.append(RepairCase(changed.name, str(original), str(path), old,
+            cases.append(RepairCase(domain, changed.name, str(original), str(path), old,
                                     changed.changes))
     return cases
 
@@ -85,7 +97,7 @@ def run_repair(case: RepairCase, system: str, time_limit: float = 30.0) -> Dict[
     from baselines.macro_repair import LpgAdaptRepairer, MacroRepairer, plan_distance
     from planexec_env.sim.repair import RepairRequest
 
-    task = load_task(DOMAIN_FILE, case.perturbed_file)
+    task = load_task(DOMAINS[case.domain][0].DOMAIN_FILE, case.perturbed_file)
     try:
         old = [task.action(name, args).index for name, args in case.old_plan]
     except KeyError as e:
@@ -107,7 +119,8 @@ def run_repair(case: RepairCase, system: str, time_limit: float = 30.0) -> Dict[
     else:
         raise ValueError(f"unknown system {system!r}; choose one of {SYSTEMS}")
     elapsed = time.perf_counter() - began
-    row = {"name": case.name, "method": system, "solved": False, "time": round(elapsed, 3),
+    row = {"domain": case.domain, "name": case.name, "method": system, "solved": False,
+           "time": round(elapsed, 3),
            "distance": None, "length": None, "reason": result.reason[:200]}
     if result.ok:
         check = validate(task, result.plan)
@@ -145,13 +158,17 @@ def ipc_scores(rows: List[dict], systems: Sequence[str] = SYSTEMS) -> Dict[str, 
 
 
 def scores_table(rows: List[dict], systems: Sequence[str] = SYSTEMS) -> str:
-    scores = ipc_scores(rows, systems)
-    cases = len({r["name"] for r in rows})
-    lines = [f"| Score ({cases} cases) | " + " | ".join(systems) + " |",
-             "|" + "---|" * (len(systems) + 1)]
-    for key in ("time", "distance", "coverage"):
-        lines.append(f"| {key} | " + " | ".join(f"{scores[s][key]:.1f}" for s in systems)
-                     + " |")
+    """Paper 002's Table 1 layout: per domain, the time, distance and coverage scores."""
+    domains = sorted({r.get("domain", "zenotravel") for r in rows})
+    lines = ["| Domain | Score | " + " | ".join(systems) + " |",
+             "|" + "---|" * (len(systems) + 2)]
+    for domain in domains:
+        mine = [r for r in rows if r.get("domain", "zenotravel") == domain]
+        scores = ipc_scores(mine, systems)
+        cases = len({r["name"] for r in mine})
+        for key in ("time", "distance", "coverage"):
+            lines.append(f"| {domain} ({cases} cases) | {key} | "
+                         + " | ".join(f"{scores[s][key]:.1f}" for s in systems) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -190,7 +207,7 @@ def plot_histogram(rows: List[dict], path: Path, systems: Sequence[str] = SYSTEM
     ax.set_xticks(x + 0.4 - width / 2)
     ax.set_xticklabels([f"{lo:g}-{hi:g} s" for lo, hi in zip(edges, edges[1:])])
     ax.set_ylabel("% of cases solved")
-    ax.set_title("ZenoTravel repair cases: cpu time (paper 002, Fig. 2)")
+    ax.set_title("repair cases: cpu time (paper 002, Fig. 2)")
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
