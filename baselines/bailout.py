@@ -42,7 +42,7 @@ from typing import Dict, List, Optional, Protocol, Sequence, Tuple
 
 from planexec_env.planning import TimeTriggeredPlan
 from planexec_env.planning.plan import round_time
-from planexec_env.planning.situated import ExecutingAction
+from planexec_env.planning.situated import ExecutingAction, situated_problem
 from planexec_env.plans.graph import PlanContext
 from planexec_env.plans.td_stn import TimeDependentDuration
 from planexec_env.sim.repair import Interrupt, RepairRequest, RepairResult
@@ -67,6 +67,10 @@ class BailoutOption:
 
 
 class BailoutGenerator(Protocol):
+    """Proposes ways to end an executing action (empty: it cannot be interrupted). It may use
+    a lower-level model than the PDDL (positions, paths); ``now`` is the earliest time a
+    bail-out may start."""
+
     def options(self, task: Task, executing: ExecutingAction,
                 now: float) -> List[BailoutOption]: ...
 
@@ -331,8 +335,7 @@ class BailoutReplanRepairer(SituatedReplanRepairer):
         return mapped
 
     def problem_for(self, request: RepairRequest, executing, compiled: CompiledBailouts):
-        from planexec_env.planning.situated import situated_problem
-
+        """Pi' with the bail-out actions; ``executing`` are the non-interruptible actions."""
         return situated_problem(request.task, request.props, request.values, executing,
                                 request.now, request.tils, delay=self.delay,
                                 extra_actions=compiled.actions, extra_init=compiled.init,
