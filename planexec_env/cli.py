@@ -283,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     mr = sub.add_parser("macro-repair", help="paper 002's Table 1 and Figure 2: CLMA, SPMA, "
                                              "LPG-ADAPT, replanning on ZenoTravel repair cases")
-    mr.add_argument("--domains", default="zenotravel,driverlog,satellite,rovers")
+    mr.add_argument("--domains", default="zenotravel,driverlog,satellite,rovers,depots")
     mr.add_argument("--instances", type=int, default=10, help="instances per domain")
     mr.add_argument("--cases", type=int, default=3, help="perturbations per instance")
     mr.add_argument("--seed", type=int, default=0)

@@ -1,5 +1,5 @@
 """Paper 002's experiment in our setting: repair cases on numeric domains (ZenoTravel,
-DriverLog with fuel, Satellite, Rovers), solved by CLMA, SPMA, LPG-ADAPT and replanning from scratch; IPC scores
+DriverLog with fuel, Satellite, Rovers, Depots), solved by CLMA, SPMA, LPG-ADAPT and replanning from scratch; IPC scores
 (Table 1) and the cpu-time distribution (Figure 2).
 
 A case: a generated instance (sizes growing with the instance number), its plan (Kairos), and
@@ -30,7 +30,7 @@ from typing import Dict, List, Sequence
 
 import numpy as np
 
-from planexec_env.domains import driverlog, rovers, satellite, zenotravel
+from planexec_env.domains import depots, driverlog, rovers, satellite, zenotravel
 from planexec_env.planning import plan_task
 from planexec_env.planning.schedule import ground_steps
 from planexec_env.planning.validate import validate
@@ -54,6 +54,10 @@ DOMAINS = {
     "rovers": (rovers, ((2, 5, 2, 3), (2, 6, 2, 4), (2, 7, 3, 5), (3, 7, 3, 5), (3, 8, 3, 6),
                         (3, 9, 4, 7), (4, 10, 4, 8), (4, 11, 4, 9), (4, 12, 5, 10),
                         (5, 13, 5, 11))),
+    # depots grounds to places x crates^2 actions: the sizes stay below about 3000
+    "depots": (depots, ((1, 1, 1, 3, 0), (1, 2, 1, 3, 0), (1, 2, 2, 4, 0), (1, 2, 2, 5, 0),
+                        (2, 2, 2, 5, 0), (1, 2, 2, 5, 1), (2, 2, 2, 6, 0), (2, 2, 2, 6, 1),
+                        (2, 2, 3, 6, 1), (2, 3, 2, 6, 1))),
 }
 
 
