@@ -16,6 +16,8 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from ..common import pddl_number as _num
+
 SQUARE = 25.0
 MIN_DISTANCE, MAX_DISTANCE = 1, 36
 
@@ -70,10 +72,6 @@ class DeliveryProblem:
         lines.append(f"  (:goal (and {goals}))")
         lines.append("  (:metric minimize (total-time)))")
         return "\n".join(lines) + "\n"
-
-
-def _num(x: float) -> str:
-    return str(int(x)) if float(x).is_integer() else f"{x:.3f}"
 
 
 def generate(seed: int, *, robots: int = 3, machines: int = 3, locations: int = 4,

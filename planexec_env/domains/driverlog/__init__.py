@@ -18,6 +18,8 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from ..common import pddl_number as _num
+
 DOMAIN_FILE = Path(__file__).parent / "domain.pddl"
 
 
@@ -66,10 +68,6 @@ class DriverLogProblem:
         lines.append(f"  (:goal (and {goals}))")
         lines.append("  (:metric minimize (+ (driven) (walked))))")
         return "\n".join(lines) + "\n"
-
-
-def _num(x: float) -> str:
-    return str(int(x)) if float(x).is_integer() else f"{x:.3f}"
 
 
 def generate(seed: int, locations: int = 5, trucks: int = 2, drivers: int = 2,

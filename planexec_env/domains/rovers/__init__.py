@@ -17,6 +17,8 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from ..common import connected_edges
+
 DOMAIN_FILE = Path(__file__).parent / "domain.pddl"
 MODES = ("colour", "high_res", "low_res")
 
@@ -86,10 +88,8 @@ def generate(seed: int, rovers: int = 2, waypoints: int = 6, objectives: int = 2
         raise ValueError("need a rover, two waypoints, an objective and a goal")
     rng = np.random.default_rng([seed, rovers, waypoints, objectives, goals])
     wps = tuple(f"waypoint{k}" for k in range(waypoints))
-    edges = {tuple(sorted((wps[k], wps[int(rng.integers(0, k))]))) for k in range(1, waypoints)}
-    for _ in range(waypoints // 2):
-        a, b = rng.choice(waypoints, size=2, replace=False)
-        edges.add(tuple(sorted((wps[a], wps[b]))))
+    edges = {tuple(sorted((wps[i], wps[j])))
+             for i, j in connected_edges(rng, waypoints, waypoints // 2)}
     sunny = tuple(sorted(rng.choice(wps, size=max(1, waypoints // 3), replace=False).tolist()))
     soil = tuple(sorted(rng.choice(wps, size=max(1, waypoints // 2), replace=False).tolist()))
     rock = tuple(sorted(rng.choice(wps, size=max(1, waypoints // 2), replace=False).tolist()))

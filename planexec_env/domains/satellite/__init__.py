@@ -16,6 +16,8 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from ..common import pddl_number as _num
+
 DOMAIN_FILE = Path(__file__).parent / "domain.pddl"
 MODES = ("thermograph", "spectrograph", "infrared")
 
@@ -65,10 +67,6 @@ class SatelliteProblem:
         lines.append(f"  (:goal (and {' '.join(goals)}))")
         lines.append("  (:metric minimize (fuel-used)))")
         return "\n".join(lines) + "\n"
-
-
-def _num(x: float) -> str:
-    return str(int(x)) if float(x).is_integer() else f"{x:.3f}"
 
 
 def generate(seed: int, satellites: int = 2, directions: int = 6, images: int = 4,

@@ -16,6 +16,8 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from ..common import pddl_number as _num
+
 DOMAIN_FILE = Path(__file__).parent / "domain.pddl"
 
 
@@ -61,10 +63,6 @@ class ZenoProblem:
         lines.append(f"  (:goal (and {goals}))")
         lines.append("  (:metric minimize (total-fuel-used)))")
         return "\n".join(lines) + "\n"
-
-
-def _num(x: float) -> str:
-    return str(int(x)) if float(x).is_integer() else f"{x:.3f}"
 
 
 def generate(seed: int, cities: int = 6, planes: int = 2, people: int = 5,
