@@ -29,6 +29,7 @@ from ..planning.plan import TimeTriggeredPlan
 from ..plans.graph import END, INSTANT, START, PlanContext, PlanGraph, build_plan_graph
 from ..plans.orders import OrderProblem, OrderState
 from ..plans.stn import STN
+from ..task.expressions import holds
 from ..task.model import Task
 from .belief import Belief
 from .ground import GroundModel
@@ -36,6 +37,10 @@ from .repair import RepairRequest, RepairResult
 from .world import World, WorldEvent
 
 PENDING, EXECUTING, DONE = 0, 1, 2
+# ``c op f`` is ``f flipped(op) c``; comparisons with NaN (an undefined fluent) are false
+_FLIPPED = {"<=": ">=", "<": ">", ">=": "<=", ">": "<", "==": "=="}
+_COMPARE = {"<=": np.less_equal, "<": np.less, ">=": np.greater_equal, ">": np.greater,
+            "==": np.equal}
 CAUSE_ORDER = ("action_failed", "temporal_violation", "precondition_false")
 STATUS_NAMES = ("pending", "executing", "done")
 TRIGGERS = ("action_failed", "precondition_false", "temporal_violation")
@@ -174,7 +179,7 @@ class Executor:
         for i in range(n):
             self._pos[i, :len(p.pos_idx[i])] = p.pos_idx[i]
             self._neg[i, :len(p.neg_idx[i])] = p.neg_idx[i]
-        self._numeric_nodes = [i for i in range(n) if p.num_pre[i]]
+        self._numeric_tables(p, n)
         # object arrays of Python-int bitsets: ``&`` with an int works elementwise
         self._deletes = np.array([0] + [c.delete for c in g.conditions[1:]], dtype=object)
         self._adds = np.array([0] + [c.add for c in g.conditions[1:]], dtype=object)
@@ -183,6 +188,28 @@ class Executor:
             if g.kinds[i] == START:
                 self.nominal_durations[i] = self.task.actions[int(g.actions[i])].duration_bounds(
                     self.task.init_values)[0]
+
+    def _numeric_tables(self, problem, n: int) -> None:
+        """Numeric conditions of the nodes as arrays: ``fluent op constant`` ones (all of the
+        delivery domain's) are compared in one vectorised step; others are evaluated one by
+        one (``_num_general``)."""
+        nodes, fluents, consts, ops, general = [], [], [], [], []
+        for i in range(n):
+            for c in problem.num_pre[i]:
+                op, left, right = c
+                if left[0] == "f" and right[0] == "c":
+                    nodes.append(i), fluents.append(left[1]), consts.append(right[1])
+                    ops.append(op)
+                elif left[0] == "c" and right[0] == "f":
+                    nodes.append(i), fluents.append(right[1]), consts.append(left[1])
+                    ops.append(_FLIPPED[op])
+                else:
+                    general.append((i, c))
+        self._num_nodes = np.array(nodes, dtype=np.int64)
+        self._num_fluents = np.array(fluents, dtype=np.int64)
+        self._num_consts = np.array(consts, dtype=np.float64)
+        self._num_ops = [(op, np.flatnonzero(np.array(ops) == op)) for op in sorted(set(ops))]
+        self._num_general = general
 
     def _widen(self, graph: PlanGraph) -> PlanGraph:
         """Duration edges widened to the duration model's range: a sampled duration never
@@ -221,10 +248,14 @@ class Executor:
             false_side = np.append(rho, 0.0)
             q = true_side[self._pos].prod(axis=1) * (1.0 - false_side[self._neg]).prod(axis=1)
             values = self.world.values
-            from ..task.expressions import holds
-            num_pre = self.order_problem.num_pre
-            for i in self._numeric_nodes:
-                if q[i] > 0 and not all(holds(c, values) for c in num_pre[i]):
+            if self._num_nodes.size:
+                v = values[self._num_fluents]
+                ok = np.empty(len(v), dtype=bool)
+                for op, rows in self._num_ops:
+                    ok[rows] = _COMPARE[op](v[rows], self._num_consts[rows])
+                q[self._num_nodes[~ok]] = 0.0
+            for i, c in self._num_general:
+                if q[i] > 0 and not holds(c, values):
                     q[i] = 0.0
             return q
         return self._cached("q", compute)
