@@ -128,8 +128,8 @@ def clma_macros(task: Task, steps: Sequence[int], props: int, values) -> List[Ma
 
 
 STRATEGIES: Dict[str, Callable] = {
-    "clma": lambda task, steps, props, values: clma_macros(task, steps, props, values),
-    "spma": lambda task, steps, props, values: spma_macros(task, steps, props, values),
+    "clma": clma_macros,
+    "spma": spma_macros,
     "none": lambda task, steps, props, values: [],
 }
 
@@ -217,21 +217,13 @@ class LpgAdaptRepairer(PlannerRepairer):
         if request.running:
             return RepairResult(None, "LPG-ADAPT needs every action finished first")
         task = request.task
-        tils = [(t - request.now, p, v) for t, p, v in request.tils if t > request.now]
-        text = problem_text(task, request.props, request.values, tils=tils,
+        text = problem_text(task, request.props, request.values, tils=request.relative_tils(),
                             name=f"{task.name}_adapt", metric=False)
         old = retime(task, list(request.pending), self.epsilon, values=request.values)
-        result = self.planner.adapt(task.domain_pddl, text, old, self.time_limit)
+        result = self.validated(self.planner.adapt(task.domain_pddl, text, old,
+                                                   self.time_limit), task.domain_pddl, text)
         if not result.solved:
-            return RepairResult(None, f"{result.status.value}: {result.reason}", result.time,
-                                result)
-        if self.validate_plans:
-            from planexec_env.planning.validate import validate_texts
-
-            check = validate_texts(task.domain_pddl, text, result.plan)
-            if not check:
-                return RepairResult(None, f"the planner's plan is invalid: {check.reason}",
-                                    result.time, result)
+            return self.failure(result)
         return self.map_plan(task, result, result.plan)
 
 
@@ -244,8 +236,9 @@ def spma(planner="kairos", time_limit: float = 10.0, **kwargs) -> MacroRepairer:
 
 
 def lpg_adapt(planner="lpg", time_limit: float = 10.0, **kwargs) -> LpgAdaptRepairer:
-    # the eval runner passes its planner (Kairos by default): LPG-ADAPT is LPG-td's
-    return LpgAdaptRepairer("lpg" if planner != "lpg" else planner, time_limit, **kwargs)
+    # the eval runner passes its planner (Kairos by default): LPG-ADAPT is LPG-td's whatever
+    # that is, so ``planner`` is ignored
+    return LpgAdaptRepairer("lpg", time_limit, **kwargs)
 
 
 __all__ = ["LpgAdaptRepairer", "MacroRepairer", "clma", "clma_macros", "lpg_adapt",

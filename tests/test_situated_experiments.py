@@ -6,6 +6,7 @@ from baselines.replanner import SituatedReplanRepairer
 from planexec_env.planning import PlannerResult, PlanStatus, TimeTriggeredPlan
 from planexec_env.sim.repair import RepairRequest
 from training import situated
+from training.runs import read_rows
 
 
 class _WrongPlanner:
@@ -48,7 +49,7 @@ def test_fault_sweep_rows_resume_and_table(tmp_path):
     assert out.stat().st_size == size     # nothing ran again
     with out.open("a") as f:
         f.write('{"name": "cut sh')        # a kill mid-write
-    assert len(situated.read_rows(out)) == 4
+    assert len(read_rows(out)) == 4
     table = situated.gat_table(rows, False, (2,))
     assert "| SOLVED |" in table and table.count("\n") == 5
 

@@ -36,7 +36,7 @@ from planexec_env.planning.schedule import ground_steps
 from planexec_env.planning.validate import validate
 from planexec_env.task import load_task
 
-from .situated import read_rows, sweep
+from .runs import read_rows, sweep
 
 SYSTEMS = ("clma", "spma", "lpg_adapt", "scratch", "scratch_grounded")
 #: per domain: its package and the generator arguments of instance k (the paper takes the

@@ -22,7 +22,6 @@ sweep resumes where it stopped).
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import asdict, dataclass
@@ -35,6 +34,8 @@ from planexec_env.domains.delivery import DOMAIN_FILE, generate
 from planexec_env.domains.delivery.make_suite import DEADLINE_FACTOR
 from planexec_env.planning import plan_task
 from planexec_env.task import load_task
+
+from .runs import sweep
 
 METHODS = ("R", "B")
 FAULT_PREDICATES = ("machine_broken",)
@@ -144,48 +145,11 @@ def run_case(case: FaultCase, method: str, planner: str = "kairos",
             "wall_time": round(time.perf_counter() - t0, 3)}
 
 
-def sweep(run, cases: Iterable, out: Path, methods: Sequence[str], progress=None,
-          **kwargs) -> List[dict]:
-    """Runs ``run(case, method, **kwargs)`` for every (case, method) not yet in ``out`` (JSON
-    lines, one row appended as each run ends); returns all rows. A ValueError (e.g. a plan
-    too large for the env) becomes a failed row, not a crash."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    rows = read_rows(out)
-    done = {(r["name"], r["method"]) for r in rows}
-    todo = [(c, m) for c in cases for m in methods if (c.name, m) not in done]
-    for case, method in (progress(todo) if progress else todo):
-        try:
-            row = run(case, method, **kwargs)
-        except ValueError as e:
-            row = {**asdict(case), "method": method, "solved": False, "gat": None,
-                   "replans": 0, "planner_time": 0.0, "failure_reason": f"error: {e}",
-                   "wall_time": 0.0}
-        with out.open("a") as f:
-            f.write(json.dumps(row) + "\n")
-        rows.append(row)
-    return rows
-
-
 def run_sweep(cases: Iterable[FaultCase], out: Path, methods: Sequence[str] = METHODS,
               planner: str = "kairos", time_limit: float = 30.0, progress=None) -> List[dict]:
     """Tables 1/2: every (case, method) not yet in ``out``; returns all rows."""
     return sweep(run_case, cases, out, methods, progress, planner=planner,
                  time_limit=time_limit)
-
-
-def read_rows(path: Path) -> List[dict]:
-    """The rows of a results file; a last line cut short by a kill is dropped."""
-    if not path.exists():
-        return []
-    lines = [line for line in path.read_text().splitlines() if line.strip()]
-    rows = []
-    for number, line in enumerate(lines, start=1):
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
-            if number != len(lines):
-                raise ValueError(f"{path}, line {number}: not a JSON row") from None
-    return rows
 
 
 def gat_table(rows: List[dict], deadlines: bool, robots: Sequence[int] = (2, 3, 4)) -> str:

@@ -33,6 +33,10 @@ class RepairRequest:
     #: plan repair reuses, paper 002)
     pending: Tuple[int, ...] = ()
 
+    def relative_tils(self) -> List[Tuple[float, int, bool]]:
+        """The future TILs relative to ``now`` (the time origin of a plan made now)."""
+        return [(t - self.now, p, v) for t, p, v in self.tils if t > self.now]
+
 
 @dataclass(frozen=True)
 class Interrupt:
@@ -109,22 +113,32 @@ class PlannerRepairer:
                                         domain_text, problem_text)).encode()).hexdigest()
         result = self.cache.get(key)
         if result is None:
-            result = self.planner.solve_pddl(domain_text, problem_text, self.time_limit,
-                                             self.epsilon)
-            if result.solved and self.validate_plans:
-                from ..planning.validate import validate_texts
-
-                check = validate_texts(domain_text, problem_text, result.plan)
-                if not check:
-                    result = replace(result, status=PlanStatus.CRASH, plan=None,
-                                     reason=f"the planner's plan is invalid: {check.reason}")
+            result = self.validated(self.planner.solve_pddl(
+                domain_text, problem_text, self.time_limit, self.epsilon),
+                domain_text, problem_text)
             self.cache.put(key, result)
-        if not result.solved:
-            reason = {PlanStatus.TIMEOUT: "planner timeout",
-                      PlanStatus.UNSOLVABLE: "no plan exists"}.get(result.status,
-                                                                     result.status.value)
-            return RepairResult(None, f"{reason}: {result.reason}", result.time, result)
+        return result if result.solved else self.failure(result)
+
+    def validated(self, result: PlannerResult, domain_text: str,
+                  problem_text: str) -> PlannerResult:
+        """``result``, marked failed when ``validate_plans`` is on and unified-planning's
+        validator rejects its plan for the texts."""
+        if result.solved and self.validate_plans:
+            from ..planning.validate import validate_texts
+
+            check = validate_texts(domain_text, problem_text, result.plan)
+            if not check:
+                return replace(result, status=PlanStatus.CRASH, plan=None,
+                               reason=f"the planner's plan is invalid: {check.reason}")
         return result
+
+    @staticmethod
+    def failure(result: PlannerResult) -> RepairResult:
+        """The failed repair for an unsolved planner result, saying why."""
+        reason = {PlanStatus.TIMEOUT: "planner timeout",
+                  PlanStatus.UNSOLVABLE: "no plan exists"}.get(result.status,
+                                                                 result.status.value)
+        return RepairResult(None, f"{reason}: {result.reason}", result.time, result)
 
     def map_plan(self, task: Task, result: PlannerResult, plan: TimeTriggeredPlan
                  ) -> RepairResult:
@@ -161,7 +175,6 @@ class ReplanRepairer(PlannerRepairer):
     def repair(self, request: RepairRequest) -> RepairResult:
         if request.running:
             return RepairResult(None, "replanning needs every action finished first")
-        tils = [(t - request.now, p, v) for t, p, v in request.tils if t > request.now]
-        text = problem_text(request.task, request.props, request.values, tils=tils,
-                            name=f"{request.task.name}_replan")
+        text = problem_text(request.task, request.props, request.values,
+                            tils=request.relative_tils(), name=f"{request.task.name}_replan")
         return self.solve(request.task, request.task.domain_pddl, text)
