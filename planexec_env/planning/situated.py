@@ -39,7 +39,7 @@ the same dynamic initial state as the planner did.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
@@ -70,10 +70,7 @@ class SituatedProblem:
     domain: str
     problem: str
     origin: float                     # absolute time of the new plan's time 0
-    context: PlanContext
-    props: int                        # the initial state of Pi' (propositions)
-    values: np.ndarray
-    locks: Dict[str, float] = field(default_factory=dict)  # lock atom -> release (relative)
+    context: PlanContext              # its initial state, relative TILs and locks
 
 
 def _atom(text: str) -> Tuple[str, Tuple[str, ...]]:
@@ -190,13 +187,11 @@ def situated_problem(task: Task, props: int, values: np.ndarray,
 
     locked_preds = set()
     init_extra = list(extra_init)
-    lock_tils: Dict[str, float] = {}
     context_locks = []
     for (p, positive), end in sorted(protect.items()):
         pred, args = _atom(task.propositions[p])
         locked_preds.add((pred, positive))
         atom = f"({LOCK_PREFIX}{'' if positive else 'not_'}{pred} {' '.join(args)})"
-        lock_tils[atom] = end - origin
         init_extra.append(atom)
         init_extra.append(f"(at {_fmt(round(end - origin, 6))} (not {atom}))")
         bit = 1 << p
@@ -216,7 +211,7 @@ def situated_problem(task: Task, props: int, values: np.ndarray,
                            extra_goals=extra_goals, constants=constants)
     gate = last_end - origin if wait_for_executing else 0.0
     context = PlanContext(state, tuple(future), tuple(context_locks), not_before=gate)
-    return SituatedProblem(domain, problem, origin, context, state, values, lock_tils)
+    return SituatedProblem(domain, problem, origin, context)
 
 
 

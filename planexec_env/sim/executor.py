@@ -125,7 +125,7 @@ class Executor:
         self._active: Dict[int, int] = {}  # ground action -> its start node being executed
         # actions an earlier plan started that still run (situated replanning): the new plan's
         # nodes must not break their over-all conditions while they do
-        self._inherited = {a: (self.world._inv[a]) for a in self.world.running}
+        self._inherited = {a: self.world.invariant_bits(a) for a in self.world.running}
         self.triggers = set()
         self._fresh_triggers: Set[str] = set()  # raised since the last dispatch: a REPAIR's cause
         self._tables()
@@ -418,8 +418,7 @@ class Executor:
                 self.advance_to(origin)
             context = result.context
             if context is None:
-                context = PlanContext(request.props, tuple(
-                    (t - self.now, p, v) for t, p, v in request.tils if t > self.now))
+                context = PlanContext(request.props, tuple(request.relative_tils()))
             try:
                 prepared = self._prepare(result.plan, context)
             except ValueError as e:  # e.g. a repaired plan that misses a deadline
@@ -451,7 +450,7 @@ class Executor:
         set numeric fluents (a battery drop). Raises the triggers they cause."""
         events = []
         for fluent, value in values:
-            self.world.values[fluent] = float(value)
+            events += self.world.set_value(fluent, value)
         for prop, value in facts:
             events += self.world.set_fact(prop, value)
         for t, prop, value in tils:

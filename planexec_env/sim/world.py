@@ -88,6 +88,10 @@ class World:
             all(holds(c, self.values) for c in snap.num_pre) and \
             all(holds(c, self.values) for c in extra_num)
 
+    def invariant_bits(self, a: int):
+        """``(pos, neg)`` bitsets of ground action ``a``'s over-all conditions."""
+        return self._inv[a]
+
     def invariant_holds(self, a: int) -> bool:
         pos, neg = self._inv[a]
         return (self.props & pos) == pos and not self.props & neg and \
@@ -171,6 +175,12 @@ class World:
         r.redirect = (add_bits, delete_bits)
         r.will_fail = False
         return True
+
+    def set_value(self, fluent: int, value: float) -> List[WorldEvent]:
+        """An external change of a numeric fluent now (a battery drop); the running actions'
+        over-all conditions are checked against it (exogenous events read facts only)."""
+        self.values[fluent] = float(value)
+        return self._check_invariants()
 
     def abort(self, a: int) -> List[WorldEvent]:
         """Cancels a running action: no end effects, its start's facts restored."""
