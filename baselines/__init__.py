@@ -13,6 +13,7 @@ from typing import Callable, Dict, Optional
 
 from .dispatchers import MaxProbabilityPolicy, PlanOrderPolicy
 from .macro_repair import clma, lpg_adapt, spma
+from .repair_tree import tree_repair
 from .replanner import SituatedReplanRepairer, situated, situated_wait
 
 
@@ -49,6 +50,10 @@ BASELINES: Dict[str, BaselineSpec] = {
     "lpg_adapt": BaselineSpec(
         "lpg_adapt", PlanOrderPolicy, lpg_adapt,
         description="paper 002's comparison: RP, repairing with LPG-td -input_plan"),
+    "repair_tree": BaselineSpec(
+        "repair_tree", PlanOrderPolicy, tree_repair,
+        description="paper 003: RP, repairing from a time-bounded repairing structure "
+                    "(regression tree), replanning when it holds no repair"),
 }
 
 

@@ -214,6 +214,56 @@ def _macro_repair(args) -> int:
     return 0
 
 
+def _repair_tree(args) -> int:
+    import json
+    from pathlib import Path
+
+    import baselines.repair_tree as rt
+    from training import tree_experiments as tx
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.fit:
+        train = []
+        for domain in tx.DOMAINS:
+            train += tx.instances(domain, out / "train", seed=args.seed + 1, planner=args.planner)
+        model = tx.fit_model(train)
+        model.save(rt.user_model_file())
+        model.save(out / "model.json")
+        if args.ship:
+            model.save(rt.MODEL_FILE)
+        print(f"estimation model fitted on {model.samples} trees: {rt.user_model_file()}")
+    model = rt.default_model()
+    items = {d: tx.instances(d, out / "tasks", seed=args.seed, planner=args.planner)
+             for d in tx.DOMAINS}
+    text = f"Estimation model: {model.samples} trees, fitted on {model.machine}.\n\n"
+    if "2" in args.tables.split(","):
+        path = out / "table_2.jsonl"
+        rows = {r["name"]: r for r in tx.read_rows(path)}
+        with path.open("a") as f:
+            for domain in tx.DOMAINS:
+                for item in items[domain]:
+                    if item.name not in rows:
+                        rows[item.name] = tx.first_trees(item, model, args.latency)
+                        f.write(json.dumps(rows[item.name]) + "\n")
+                        f.flush()
+        text += "### Table 2: the first three repairing structures\n\n" + tx.table2(
+            [rows[i.name] for d in tx.DOMAINS for i in items[d]])
+    if "3" in args.tables.split(","):
+        mars = {i.name: i for i in items["mars"]}
+        cases = []
+        for item in mars.values():
+            window = tx.first_trees(item, model, args.latency, count=1)["trees"][0]["length"]
+            cases += tx.failure_cases(item, window, seed=args.seed)
+        rows = tx.run_failures(cases, mars, out / "failure_runs.jsonl",
+                               time_limit=args.time_limit)
+        text += ("\n### Table 3: repairing failures in the first window (Mars)\n\n"
+                 + tx.table3(rows) + "\n### Table 4: summary\n\n" + tx.table4(rows))
+    (out / "tables.md").write_text(text)
+    print(text)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="planexec", description=(
         "Robust execution of PDDL2.1 temporal plans as RL environments."))
@@ -290,6 +340,23 @@ def build_parser() -> argparse.ArgumentParser:
     mr.add_argument("--time-limit", type=float, default=30.0, metavar="S")
     mr.add_argument("--out", default="results/macro_repair")
     mr.set_defaults(run=_macro_repair)
+
+    rt = sub.add_parser("repair-tree", help="paper 003's Tables 2-4: repairing structures and "
+                                            "their repairs vs LPG-ADAPT and LAMA")
+    rt.add_argument("--fit", action="store_true",
+                    help="first fit the estimation model on this machine (training trees)")
+    rt.add_argument("--ship", action="store_true",
+                    help="with --fit: also overwrite the model shipped with the package")
+    rt.add_argument("--tables", default="2,3", help="2 (trees) and/or 3 (repairs, Tables 3-4)")
+    rt.add_argument("--latency", type=float, default=1.0, metavar="S",
+                    help="the agent's latency: the first tree's time limit (paper: 1 s)")
+    rt.add_argument("--planner", choices=["lama", "lpg"], default="lama",
+                    help="the planning service that makes the plans")
+    rt.add_argument("--seed", type=int, default=0)
+    rt.add_argument("--time-limit", type=float, default=30.0, metavar="S",
+                    help="seconds per LPG-ADAPT / LAMA call")
+    rt.add_argument("--out", default="results/repair_tree")
+    rt.set_defaults(run=_repair_tree)
 
     table = sub.add_parser("table", help="Table 4a from a results file")
     table.add_argument("results", help="a results.sqlite, or the directory holding it")

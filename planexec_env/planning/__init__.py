@@ -1,4 +1,5 @@
-"""Planner adapters (Kairos, LPG-td), plan I/O, epsilon separation, validation, plan cache.
+"""Planner adapters (Kairos, LPG-td, Fast Downward/LAMA), plan I/O, epsilon separation,
+validation, plan cache.
 
 Typical use::
 
@@ -17,18 +18,20 @@ from dataclasses import replace
 from typing import Optional, Union
 
 from .cache import PlanCache, cache_key, default_cache
+from .fd_planner import FastDownwardPlanner
 from .kairos_planner import KairosPlanner
 from .lpg_planner import LPGPlanner
 from .plan import PlanStep, TimeTriggeredPlan
 from .result import PlannerResult, PlanStatus
 from .schedule import DEFAULT_EPSILON, separate
 
-PLANNERS = {"kairos": KairosPlanner, "lpg": LPGPlanner}
+PLANNERS = {"kairos": KairosPlanner, "lpg": LPGPlanner, "lama": FastDownwardPlanner}
 DEFAULT_PLANNER = "kairos"
 
 
 def make_planner(name: str = DEFAULT_PLANNER, **settings):
-    """A planner by name (``kairos`` or ``lpg``) with its settings."""
+    """A planner by name (``kairos``, ``lpg``, or ``lama``: classical tasks only) with its
+    settings."""
     try:
         return PLANNERS[name](**settings)
     except KeyError:
@@ -65,6 +68,6 @@ def plan_task(task, planner: Union[str, object] = DEFAULT_PLANNER, time_limit: f
     return result
 
 
-__all__ = ["DEFAULT_EPSILON", "DEFAULT_PLANNER", "KairosPlanner", "LPGPlanner", "PLANNERS",
-           "PlanCache", "PlanStatus", "PlanStep", "PlannerResult", "TimeTriggeredPlan",
-           "make_planner", "plan_task", "separate"]
+__all__ = ["DEFAULT_EPSILON", "DEFAULT_PLANNER", "FastDownwardPlanner", "KairosPlanner",
+           "LPGPlanner", "PLANNERS", "PlanCache", "PlanStatus", "PlanStep", "PlannerResult",
+           "TimeTriggeredPlan", "make_planner", "plan_task", "separate"]

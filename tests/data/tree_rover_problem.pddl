@@ -1,0 +1,7 @@
+(define (problem tree_rover_example)
+  (:domain tree_rover)
+  (:objects b - rover w1 w2 w3 - waypoint r - rock l - lander)
+  (:init (at b w2) (rock_at r w3) (lander_at l w2)
+         (link w1 w2) (link w2 w1) (link w2 w3) (link w3 w2) (link w1 w3) (link w3 w1)
+         (visible w3 w2) (visible w2 w3) (visible w1 w2))
+  (:goal (and (communicated r) (at b w2))))
