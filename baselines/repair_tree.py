@@ -47,37 +47,47 @@ from planexec_env.task.sequential import retime, sequential_view
 from planexec_env.task.writer import problem_text
 
 BRANCH_OFFSET = 0.34         # Eq. (2b)
+#: the largest window and depth the estimation model chooses (the trees it is trained on)
+MAX_LENGTH = 5
+MAX_DEPTH = 8
 MODEL_FILE = Path(__file__).parent / "data" / "repair_tree_model.json"
 
 
 # --- the repairing structure -------------------------------------------------------------------
 
-class _SetTrie:
-    """Sets of fluent ids, answering "is some stored set a subset of this one?"."""
+class _SubsetIndex:
+    """Partial states (bitsets), answering "is some stored state a subset of this one?".
 
-    __slots__ = ("root",)
+    Per fluent, the set of stored states holding it, as a Python-int bitset over their
+    insertion numbers; per variable, the union over its values. A stored state is a subset of
+    the query unless it holds some fluent the query lacks: for each variable it assigns, a
+    value the query does not give it. One pass over the variables answers the query."""
 
-    def __init__(self):
-        self.root: dict = {}
+    __slots__ = ("fluent_var", "var_fluents", "holding", "by_var", "size")
 
-    def add(self, fluents: Sequence[int]) -> None:
-        node = self.root
-        for f in fluents:
-            node = node.setdefault(f, {})
-        node[-1] = True
+    def __init__(self, fluent_var, var_fluents):
+        self.fluent_var = fluent_var
+        self.var_fluents = var_fluents
+        self.holding: Dict[int, int] = {}
+        self.by_var: Dict[int, int] = {}
+        self.size = 0
 
-    def has_subset(self, fluents: Sequence[int]) -> bool:
-        stack = [(self.root, 0)]
-        n = len(fluents)
-        while stack:
-            node, i = stack.pop()
-            if -1 in node:
-                return True
-            for j in range(i, n):
-                child = node.get(fluents[j])
-                if child is not None:
-                    stack.append((child, j + 1))
-        return False
+    def add(self, state: int) -> None:
+        bit = 1 << self.size
+        self.size += 1
+        holding, by_var, fluent_var = self.holding, self.by_var, self.fluent_var
+        for f in bits_of(state):
+            holding[f] = holding.get(f, 0) | bit
+            v = fluent_var[f]
+            by_var[v] = by_var.get(v, 0) | bit
+
+    def has_subset(self, state: int) -> bool:
+        holding, var_fluents = self.holding, self.var_fluents
+        excluded = 0
+        for v, members in self.by_var.items():
+            value = state & var_fluents[v]
+            excluded |= members & ~holding.get(value.bit_length() - 1, 0) if value else members
+        return excluded != (1 << self.size) - 1
 
 
 @dataclass
@@ -201,7 +211,7 @@ def build_tree(mv: MultiValuedTask, plan: Sequence[int], start: int, length: int
     for v in rel_vars:
         expandable |= mv.var_masks[v]
     tree = RepairingTree(window, [], depth_limit=depth, relevant_vars=tuple(sorted(rel_vars)))
-    trie = _SetTrie()
+    index = _SubsetIndex([int(v) for v in mv.fluent_var], mv.var_masks)
     # the window's own path, root first (a state met twice on it keeps its later occurrence)
     parent = -1
     ids = []
@@ -212,7 +222,7 @@ def build_tree(mv: MultiValuedTask, plan: Sequence[int], start: int, length: int
         else:
             node = tree._add(state, parent, window[k] if parent >= 0 else -1,
                              0 if parent < 0 else tree.depth[parent] + 1)
-            trie.add(bits_of(state))
+            index.add(state)
         ids.append(node)
         parent = node
     tree.path = ids[::-1]
@@ -233,12 +243,11 @@ def build_tree(mv: MultiValuedTask, plan: Sequence[int], start: int, length: int
                 g2 = relevant(g, actions[a], expandable)
                 if g2 is None or g2 in tree.index:
                     continue
-                fluents = bits_of(g2)
-                if trie.has_subset(fluents):
+                if not g & ~g2 or index.has_subset(g2):   # the parent is a subset
                     tree.supersets += 1
                     continue
                 levels[level + 1].append(tree._add(g2, node, a, level + 1))
-                trie.add(fluents)
+                index.add(g2)
             if tree.size > max_nodes or (deadline is not None and
                                          time.perf_counter() > deadline):
                 tree.complete = False
@@ -277,19 +286,22 @@ class EstimationModel:
         return self.nodes(features) * self.t_gamma
 
     def choose(self, mv: MultiValuedTask, plan: Sequence[int], start: int, time_limit: float,
-               regressed: Sequence[int], max_depth: int = 12
+               regressed: Sequence[int], max_length: int = MAX_LENGTH,
+               max_depth: int = MAX_DEPTH
                ) -> Tuple[int, int, float, List[Tuple[int, int, float]]]:
         """Eq. (2d): ``(l, d)`` with the largest estimated time under ``time_limit``, for the
         window starting at ``start``. Returns ``(l, d, estimate, trace)``; the trace lists every
         ``(l, d, delta)`` tried, as Table 1 of the paper. ``l`` starts at 2 (1 when one action is
         left), ``d`` at ``l + 1``; ``d`` grows until ``delta`` passes the limit, then ``l`` grows.
-        When even the smallest window is over the limit, it is chosen anyway."""
+        ``max_length`` and ``max_depth`` are the paper's ``x`` and ``y``: the model is not
+        trusted beyond the windows it was trained on. When even the smallest window is over
+        the limit, it is chosen anyway."""
         left = len(plan) - start
         if left <= 0:
             raise ValueError("no action left to build a window for")
         trace: List[Tuple[int, int, float]] = []
         best: Optional[Tuple[int, int, float]] = None
-        for length in range(min(2, left), left + 1):
+        for length in range(min(2, left), min(left, max_length) + 1):
             fits_any = False
             for depth in range(length + 1, max_depth + 1):
                 root = regressed[start + length]
@@ -401,7 +413,7 @@ class ReactiveMonitor:
     """
 
     def __init__(self, task: Task, plan: Sequence[int], latency: float = 1.0,
-                 model: Optional[EstimationModel] = None, max_depth: int = 12,
+                 model: Optional[EstimationModel] = None, max_depth: int = MAX_DEPTH,
                  hard_factor: float = 3.0, mv: Optional[MultiValuedTask] = None):
         self.task = task
         self.mv = mv if mv is not None else multi_valued(task)
@@ -423,7 +435,7 @@ class ReactiveMonitor:
         limit = (self.latency if not self.trees else self.latency * len(self.trees[-1].window))
         limit += self._carry
         length, depth, estimate, _ = self.model.choose(self.mv, self.plan, start, limit,
-                                                       self.regressed, self.max_depth)
+                                                       self.regressed, max_depth=self.max_depth)
         tree = build_tree(self.mv, self.plan, start, length, depth, self.regressed,
                           time_cap=self.hard_factor * limit)
         self._carry = max(0.0, limit - estimate)

@@ -37,6 +37,8 @@ from planexec_env.task.model import Task
 from planexec_env.task.sequential import retime, sequential_view
 from planexec_env.task.writer import problem_text
 
+from baselines.repair_tree import MAX_DEPTH, MAX_LENGTH
+
 from .runs import read_rows, sweep
 
 DOMAINS = {"mars": mars, "logistics": logistics}
@@ -77,8 +79,9 @@ def instances(domain: str, folder: Path, seed: int = 0, planner: str = "lama",
 
 # --- the estimation model ----------------------------------------------------------------------
 
-def training_samples(items: Sequence[Instance], per_instance: int = 16, max_length: int = 5,
-                     max_depth: int = 8, time_cap: float = 2.0, seed: int = 0
+def training_samples(items: Sequence[Instance], per_instance: int = 16,
+                     max_length: int = MAX_LENGTH, max_depth: int = MAX_DEPTH,
+                     time_cap: float = 2.0, seed: int = 0
                      ) -> List[Tuple[Tuple[float, ...], int, float]]:
     """Random windows ``(l, d)`` of each instance's plan, their trees built (Algorithm 1):
     ``(x1..x7, nodes, seconds)`` per complete tree."""
