@@ -410,11 +410,15 @@ class ReactiveMonitor:
         max_depth: the largest ``d`` considered.
         hard_factor: a tree build is stopped after ``hard_factor * t_s`` (a guard against a
             badly wrong estimate; the record says it was incomplete).
+        deterministic: stop at ``hard_factor`` times the estimated number of nodes instead,
+            so that the same plan and state always give the same tree (the environments'
+            "same seed, same episode"); the time limits still choose ``(l, d)``.
     """
 
     def __init__(self, task: Task, plan: Sequence[int], latency: float = 1.0,
                  model: Optional[EstimationModel] = None, max_depth: int = MAX_DEPTH,
-                 hard_factor: float = 3.0, mv: Optional[MultiValuedTask] = None):
+                 hard_factor: float = 3.0, mv: Optional[MultiValuedTask] = None,
+                 deterministic: bool = False):
         self.task = task
         self.mv = mv if mv is not None else multi_valued(task)
         self.plan = list(plan)
@@ -422,6 +426,7 @@ class ReactiveMonitor:
         self.model = model if model is not None else default_model()
         self.max_depth = max_depth
         self.hard_factor = hard_factor
+        self.deterministic = deterministic
         self.regressed = regressed_plan(self.mv, self.plan)
         self.records: List[TreeRecord] = []
         self.trees: List[RepairingTree] = []
@@ -436,8 +441,13 @@ class ReactiveMonitor:
         limit += self._carry
         length, depth, estimate, _ = self.model.choose(self.mv, self.plan, start, limit,
                                                        self.regressed, max_depth=self.max_depth)
-        tree = build_tree(self.mv, self.plan, start, length, depth, self.regressed,
-                          time_cap=self.hard_factor * limit)
+        if self.deterministic:
+            nodes = self.model.nodes(window_features(
+                self.mv, self.regressed[start + length], self.plan[start:start + length], depth))
+            caps = {"max_nodes": int(self.hard_factor * nodes) + len(self.plan) + 1}
+        else:
+            caps = {"time_cap": self.hard_factor * limit}
+        tree = build_tree(self.mv, self.plan, start, length, depth, self.regressed, **caps)
         self._carry = max(0.0, limit - estimate)
         self.trees.append(tree)
         self.records.append(TreeRecord(start, len(self.plan) - start, length, depth, limit,
@@ -524,10 +534,13 @@ class RepairTreeRepairer(PlannerRepairer):
     """Repairs with a repairing structure of the remaining plan; replans when it holds no repair.
 
     The remaining plan is the current plan's steps not started yet, in planned order, on the
-    sequential view; the repairer builds the first window's tree within ``latency`` seconds
+    sequential view. The repairer builds the first window's tree within ``latency`` seconds
     (the budget of the anytime loop's first tree), searches it from the observed state, checks
-    the repaired sequence by simulation and re-times it (numeric conditions and TILs are not
-    part of the regression: a deadline the new plan misses is a trigger during execution).
+    the repaired sequence by simulation (numeric conditions are not part of the regression)
+    and re-times it. TILs are not part of the sequential view either: a re-timed plan whose
+    plan graph is inconsistent with the future TILs (a deadline missed) counts as no repair.
+    The tree is cut at three times its estimated size, not by the clock, so that an episode
+    does not depend on the machine's load.
 
     Args:
         latency: seconds for the tree (Eq. 2d's ``t_s``).
@@ -536,8 +549,9 @@ class RepairTreeRepairer(PlannerRepairer):
         planner, time_limit, cache, epsilon, validate_plans: the fallback planner, as
             :class:`~planexec_env.sim.repair.PlannerRepairer`.
 
-    After each repair ``last`` says how: ``tree`` (with the tree's size and times) or
-    ``replan``.
+    After each repair ``last`` says how: ``unchanged`` (the remaining plan still reaches the
+    goal), ``tree`` (with the tree's size, build and search times), ``none`` (with the
+    reason) or ``replan``.
     """
 
     name = "repair_tree"
@@ -566,11 +580,14 @@ class RepairTreeRepairer(PlannerRepairer):
                 found = None
                 self.last = {"method": "none", "reason": str(e)}
             if found is not None:
-                elapsed = time.perf_counter() - began
                 plan = retime(task, found.plan, self.epsilon, values=request.values)
-                return RepairResult(plan, "", elapsed)
+                missed = _misses_deadlines(task, plan, request, self.epsilon)
+                if missed is None:
+                    return RepairResult(plan, "", time.perf_counter() - began)
+                self.last = {**self.last, "method": "none", "reason": missed}
         if not self.fallback:
-            return RepairResult(None, "the repairing structure holds no repair",
+            return RepairResult(None, self.last.get("reason",
+                                                    "the repairing structure holds no repair"),
                                 time.perf_counter() - began)
         self.last = {**self.last, "method": "replan"}
         text = problem_text(task, request.props, request.values, tils=request.relative_tils(),
@@ -582,11 +599,14 @@ class RepairTreeRepairer(PlannerRepairer):
 
     def _tree_repair(self, task: Task, steps: List[int], request: RepairRequest
                      ) -> Optional[Recovery]:
-        monitor = ReactiveMonitor(task, steps, self.latency, self.model or default_model())
         view = sequential_view(task)
         if _runs_to_goal(task, view, steps, request.props, request.values):
             self.last = {"method": "unchanged"}
             return Recovery(steps, [], 0, 0.0)
+        if self.model is None:
+            self.model = default_model()
+        monitor = ReactiveMonitor(task, steps, self.latency, self.model, deterministic=True)
+        monitor.build_next()
         found = monitor.repair(request.props, request.values, 0)
         record = monitor.records[0]
         self.last = {"method": "tree" if found else "none", "nodes": record.nodes,
@@ -594,6 +614,24 @@ class RepairTreeRepairer(PlannerRepairer):
                      "build_time": record.build_time,
                      "search_time": found.search_time if found else None}
         return found
+
+
+def _misses_deadlines(task: Task, plan, request: RepairRequest, epsilon: float
+                      ) -> Optional[str]:
+    """Why the re-timed plan cannot run from the request's state with its future TILs (the
+    executor's own test: the plan graph's STN), or None."""
+    from planexec_env.plans.graph import PlanContext, build_plan_graph
+    from planexec_env.plans.stn import STN
+
+    try:
+        graph = build_plan_graph(task, plan, epsilon,
+                                 PlanContext(request.props, tuple(request.relative_tils())))
+    except ValueError as e:
+        return f"the repaired plan does not fit the state: {e}"
+    n = graph.num_nodes
+    stn = STN(n, [(e.source, e.target, e.lb, e.ub) for e in graph.edges]
+              + [(0, v, 0.0, math.inf) for v in range(1, n)])
+    return None if stn.consistent else "the repaired plan misses a deadline (TILs)"
 
 
 def tree_repair(planner="kairos", time_limit: float = 10.0, **kwargs) -> RepairTreeRepairer:

@@ -289,3 +289,63 @@ def test_registry_has_repair_tree():
     spec = baselines.spec("repair_tree")
     repairer = spec.repairer(planner="kairos", time_limit=5)
     assert isinstance(repairer, RepairTreeRepairer) and repairer.needs_idle
+
+
+def test_a_repaired_plan_that_misses_a_deadline_is_no_repair(deadline_example):
+    """The running example's plan, re-timed from the sequential view, delivers to wp1 at about
+    t = 40: with the delivery due at 1000 it is kept, due at 20 it is refused (and with the
+    fallback off, the reason says why)."""
+    from planexec_env.planning import plan_task
+    from planexec_env.planning.schedule import ground_steps
+
+    loose = load_task(*_delivery_files(deadline_example(1000)))
+    plan = plan_task(loose, "kairos", time_limit=30)
+    assert plan.solved
+    steps = tuple(a.index for a in ground_steps(loose, plan.plan))
+    repairer = RepairTreeRepairer(fallback=False)
+    ok = repairer.repair(RepairRequest(loose, loose.init_bits(), loose.init_values.copy(), [],
+                                       None, 0.0, [(1000.0, loose.tils[0].prop, False)],
+                                       pending=steps))
+    assert ok.ok and repairer.last["method"] == "unchanged"
+    tight = load_task(*_delivery_files(deadline_example(20)))
+    steps = tuple(tight.action(loose.actions[a].schema, loose.actions[a].args).index
+                  for a in steps)
+    late = repairer.repair(RepairRequest(tight, tight.init_bits(), tight.init_values.copy(),
+                                         [], None, 0.0, [(20.0, tight.tils[0].prop, False)],
+                                         pending=steps))
+    assert not late.ok and "deadline" in late.reason
+
+
+def _delivery_files(problem):
+    from planexec_env.domains.delivery import DOMAIN_FILE
+
+    return str(DOMAIN_FILE), problem
+
+
+def test_state_variables_round_trip_on_delivery(example_task):
+    """Every reachable state of the running example (random walks) reads back: each variable
+    has one value, and the propositions a full state requires true are the state's own."""
+    from hypothesis import given, settings, strategies as st
+
+    task = example_task
+    mv = multi_valued(task)
+    view = sequential_view(task)
+    tils = {t.prop for t in task.tils}
+    for v in mv.variables:
+        if not v.binary:
+            assert not any(task.prop_index[p] in tils for p in v.values[:-1])
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.lists(st.integers(0, 10 ** 6), max_size=12))
+    def walk(choices):
+        props, values = task.init_bits(), task.init_values.copy()
+        for c in choices:
+            options = [a for a in view if a.applicable(props, values)]
+            if not options:
+                break
+            props, values = options[c % len(options)].apply(props, values)
+            state = mv.state(props)
+            assert bin(state).count("1") == len(mv.variables)
+            pos, neg = mv.props_of(state)
+            assert pos == props and not pos & neg
+    walk()

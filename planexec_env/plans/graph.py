@@ -294,6 +294,7 @@ def _edges(task: Task, graph: PlanGraph, eps: float, context: PlanContext) -> Li
             add(n, int(graph.partner[n]), lo, hi, DURATION)
 
     # causal edges: latest earlier supporter of each condition
+    support_time = {}   # (node, prop) -> when the initial state or a TIL made it hold
     for idx, v in enumerate(order):
         c = graph.conditions[v]
         earlier = order[:idx]
@@ -313,8 +314,10 @@ def _edges(task: Task, graph: PlanGraph, eps: float, context: PlanContext) -> Li
             til_times = [t for t in (tils_add if positive else tils_del).get(p, []) if t < t_v]
             if til_times:
                 add(0, v, max(til_times) + eps, INF, CAUSAL)
+                support_time[(v, p)] = max(til_times)
             elif bool(init >> p & 1) == positive:
                 add(0, v, 0.0, INF, CAUSAL)  # the initial state holds from time 0
+                support_time[(v, p)] = 0.0
         for f in _condition_fluents(c):
             supporter = None
             for u in reversed(earlier):
@@ -337,7 +340,9 @@ def _edges(task: Task, graph: PlanGraph, eps: float, context: PlanContext) -> Li
                 add(u, v, eps, INF, INTERFERENCE)
 
     # TIL threats: a TIL that would falsify a node's condition after the node's time; for
-    # an over-all condition, after its action's start (the action must end before it)
+    # an over-all condition, after its action's start (the action must end before it); for a
+    # condition that holds from the initial state or a TIL, after that (a plan re-timed
+    # without TILs may place the node after a deadline: it must come before it)
     for v in range(1, n_nodes):
         view = views[v]
         t_v = graph.times[v]
@@ -348,6 +353,7 @@ def _edges(task: Task, graph: PlanGraph, eps: float, context: PlanContext) -> Li
         for p in _bits(view.pos | view.neg):
             threats = tils_del if view.pos >> p & 1 else tils_add
             since = graph.times[graph.partner[v]] if overall >> p & 1 else t_v
+            since = min(since, support_time.get((v, p), since))
             later = [t for t in threats.get(p, []) if t >= since]
             if later:
                 add(0, v, 0.0, min(later) - eps, INTERFERENCE)
