@@ -110,9 +110,15 @@ class LPGPlanner:
             if proc.returncode < 0:
                 return PlannerResult(PlanStatus.CRASH, None, reason=(
                     f"lpg killed by signal {-proc.returncode}"), stderr=tail, **base)
-            if os.path.exists(out):
+            written = Path(out).read_text() if os.path.exists(out) else None
+            if written is not None and any(line.strip().lower() == "no solution"
+                                           for line in written.splitlines()):
+                # LPG-ADAPT writes its verdict into the plan file
+                return PlannerResult(PlanStatus.UNSOLVABLE, None,
+                                     reason="lpg: no solution", **base)
+            if written is not None:
                 try:
-                    plan = TimeTriggeredPlan.from_text(Path(out).read_text(), "lpg plan")
+                    plan = TimeTriggeredPlan.from_text(written, "lpg plan")
                 except ValueError as e:
                     return PlannerResult(PlanStatus.CRASH, None, reason=str(e), stderr=tail,
                                          **base)
