@@ -139,6 +139,8 @@ class DispatchEnv(gym.Env):
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
 
+    _mask_key = None    # the state the cached action mask was computed in
+
     def __init__(self, tasks: Optional[Sequence[TaskSource]] = None, *,
                  generator: Optional[Callable[[int], TaskSource]] = None,
                  stochastic: Optional[Union[str, Path, StochasticModel]] = None,
@@ -263,6 +265,7 @@ class DispatchEnv(gym.Env):
         self._failure_reason = ""
         self._terminated = False
         self._last_invalid = False
+        self._mask_key = None
         return self._observation(), self._info()
 
     def step(self, action):
@@ -337,8 +340,11 @@ class DispatchEnv(gym.Env):
     def action_masks(self) -> np.ndarray:
         """np.int8 over the action space; WAIT is always 1, REPAIR too unless
         ``repair_when="needed"`` (see the class docstring)."""
-        out = np.zeros(self.max_nodes + 2, dtype=np.int8)
         ex = self.executor
+        key = None if ex is None else (id(ex), ex.state_key, self._terminated)
+        if key is not None and key == self._mask_key:
+            return self._mask_value.copy()
+        out = np.zeros(self.max_nodes + 2, dtype=np.int8)
         if ex is not None and not self._terminated:
             m = ex.mask()
             k = min(len(m), self.max_nodes)
@@ -349,7 +355,8 @@ class DispatchEnv(gym.Env):
         else:  # "needed": a trigger since the last dispatch, or nothing to dispatch or run
             out[self.REPAIR] = bool(ex.recent_triggers) or (
                 not out[:self.max_nodes].any() and not ex.world.running)
-        return out
+        self._mask_key, self._mask_value = key, out
+        return out.copy()
 
     def render(self):
         if self.render_mode is None:

@@ -338,6 +338,9 @@ class Executor:
     def next_decision_time(self) -> float:
         """The next world event, the next bail-out, or the next earliest start of a due node
         (in the adaptable POP or in the plan)."""
+        return self._cached("next_decision", self._next_decision_time)
+
+    def _next_decision_time(self) -> float:
         t = self.world.next_event_time()
         if self._interrupts:
             t = min(t, self._interrupts[0].time)
@@ -459,6 +462,12 @@ class Executor:
         return events
 
     # --- bookkeeping ----------------------------------------------------------------------
+
+    @property
+    def state_key(self) -> tuple:
+        """Changes whenever anything a mask or observation reads may have changed (the envs'
+        per-step caches)."""
+        return (self._version, self.done, frozenset(self._fresh_triggers))
 
     @property
     def recent_triggers(self) -> Set[str]:
