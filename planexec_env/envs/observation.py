@@ -13,6 +13,8 @@ from ..sim.executor import DONE, EXECUTING, PENDING, Executor
 
 NODE_KINDS = (START, END, INSTANT)
 STATUSES = (PENDING, EXECUTING, DONE)
+#: row ``status`` is the one-hot of a node status (statuses are 0, 1, 2)
+_STATUS_ONE_HOT = np.eye(3, dtype=np.float32)[list(np.argsort(STATUSES))]
 
 
 @dataclass(frozen=True)
@@ -95,8 +97,7 @@ def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
     feats = cached[1].copy()
     k = min(g.num_nodes, L.max_nodes)
     status = ex.status[:k]
-    for j, value in enumerate(STATUSES):
-        feats[:k, 4 + j] = status == value
+    feats[:k, 4:7] = _STATUS_ONE_HOT[status]
     feats[:k, 7] = ex.failed_attempts[:k] > 0
     base = 8 + len(L.schemas) + L.robots
     now = ex.relative_now()

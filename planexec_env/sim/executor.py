@@ -172,10 +172,10 @@ class Executor:
         self._nodes_of_action: Dict[int, List[int]] = {}
         for i in range(1, n):
             self._nodes_of_action.setdefault(int(g.actions[i]), []).append(i)
-        sentinel = self.task.num_props
+        # padding indices into Belief.padded: rho there is 1 (for pos) and 0 (for neg)
         width = max(1, max(len(x) for x in p.pos_idx), max(len(x) for x in p.neg_idx))
-        self._pos = np.full((n, width), sentinel, dtype=np.int64)
-        self._neg = np.full((n, width), sentinel, dtype=np.int64)
+        self._pos = np.full((n, width), self.task.num_props, dtype=np.int64)
+        self._neg = np.full((n, width), self.task.num_props + 1, dtype=np.int64)
         for i in range(n):
             self._pos[i, :len(p.pos_idx[i])] = p.pos_idx[i]
             self._neg[i, :len(p.neg_idx[i])] = p.neg_idx[i]
@@ -243,10 +243,8 @@ class Executor:
     def probabilities(self) -> np.ndarray:
         """Joint belief of every node's conditions (0 where a numeric condition is false)."""
         def compute():
-            rho = self.belief.rho
-            true_side = np.append(rho, 1.0)
-            false_side = np.append(rho, 0.0)
-            q = true_side[self._pos].prod(axis=1) * (1.0 - false_side[self._neg]).prod(axis=1)
+            padded = self.belief.padded
+            q = padded[self._pos].prod(axis=1) * (1.0 - padded[self._neg]).prod(axis=1)
             values = self.world.values
             if self._num_nodes.size:
                 v = values[self._num_fluents]
