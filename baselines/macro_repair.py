@@ -36,7 +36,7 @@ from planexec_env.task.classical import classical_domain, classical_problem
 from planexec_env.task.expressions import evaluate, holds
 from planexec_env.task.macros import CONST, MacroAction, bind, build_macro, linear
 from planexec_env.task.model import Task
-from planexec_env.task.sequential import retime, sequential_view
+from planexec_env.task.sequential import reaches_goal, retime, sequential_view
 from planexec_env.task.writer import problem_text
 
 K_DEFAULT = 6
@@ -173,7 +173,7 @@ class MacroRepairer(PlannerRepairer):
             actions = domain.expand([s.action for s in result.plan.steps])
         except KeyError as e:
             return RepairResult(None, str(e).strip("'\""), result.time, result)
-        if not _reaches_goal(task, actions, request.props, request.values):
+        if not reaches_goal(task, actions, request.props, request.values):
             return RepairResult(None, "the expanded plan does not reach the goal from the "
                                       "observed state", result.time, result)
         self.last = {"macros": macros, "actions": actions,
@@ -182,16 +182,6 @@ class MacroRepairer(PlannerRepairer):
                                         result.plan.steps)}
         plan = retime(task, actions, self.epsilon, values=request.values)
         return self.map_plan(task, result, plan)
-
-
-def _reaches_goal(task: Task, actions: Sequence[int], props: int, values) -> bool:
-    view = sequential_view(task)
-    values = np.array(values, dtype=float)
-    for a in actions:
-        if not view[a].applicable(props, values):
-            return False
-        props, values = view[a].apply(props, values)
-    return task.goal_reached(props, values)
 
 
 class LpgAdaptRepairer(PlannerRepairer):

@@ -43,7 +43,7 @@ import numpy as np
 from planexec_env.sim.repair import PlannerRepairer, RepairRequest, RepairResult
 from planexec_env.task.model import Task, bits_of
 from planexec_env.task.sas import MultiValuedTask, regressed_plan, relevant
-from planexec_env.task.sequential import retime, sequential_view
+from planexec_env.task.sequential import reaches_goal, retime
 from planexec_env.task.writer import problem_text
 
 BRANCH_OFFSET = 0.34         # Eq. (2b)
@@ -480,12 +480,11 @@ class ReactiveMonitor:
         tree = self.tree_for(position)
         start = self.window_start(tree)
         state = self.mv.state(props)
-        view = sequential_view(self.task)
 
         def accept(t, recovery):
             # the regression is exact for the propositional part; numbers need a simulation
-            return not self.task.num_fluents or _runs_to_goal(
-                self.task, view, recovery + self.plan[start + t:], props, values)
+            return not self.task.num_fluents or reaches_goal(
+                self.task, recovery + self.plan[start + t:], props, values)
 
         found = tree.repair(state, position - start, self.mv, accept)
         elapsed = time.perf_counter() - began
@@ -503,15 +502,6 @@ class Recovery:
     recovery: List[int]
     resume_at: int
     search_time: float
-
-
-def _runs_to_goal(task: Task, view, actions: Sequence[int], props: int, values) -> bool:
-    values = np.array(values, dtype=float)
-    for a in actions:
-        if not view[a].applicable(props, values):
-            return False
-        props, values = view[a].apply(props, values)
-    return task.goal_reached(props, values)
 
 
 def multi_valued(task: Task) -> MultiValuedTask:
@@ -599,8 +589,7 @@ class RepairTreeRepairer(PlannerRepairer):
 
     def _tree_repair(self, task: Task, steps: List[int], request: RepairRequest
                      ) -> Optional[Recovery]:
-        view = sequential_view(task)
-        if _runs_to_goal(task, view, steps, request.props, request.values):
+        if reaches_goal(task, steps, request.props, request.values):
             self.last = {"method": "unchanged"}
             return Recovery(steps, [], 0, 0.0)
         if self.model is None:

@@ -34,7 +34,7 @@ from planexec_env.planning import make_planner, plan_task
 from planexec_env.planning.schedule import ground_steps
 from planexec_env.task import load_task
 from planexec_env.task.model import Task
-from planexec_env.task.sequential import retime, sequential_view
+from planexec_env.task.sequential import reaches_goal, retime, sequential_view
 from planexec_env.task.writer import problem_text
 
 from baselines.repair_tree import MAX_DEPTH, MAX_LENGTH
@@ -270,15 +270,7 @@ def run_failure(case: FailureCase, system: str, items: Dict[str, Instance], tree
         else:
             row["reason"] = result.reason[:200]
     if new is not None:
-        view = sequential_view(task)
-        state, values = props, task.init_values.copy()
-        ok = True
-        for a in new:
-            if not view[a].applicable(state, values):
-                ok = False
-                break
-            state, values = view[a].apply(state, values)
-        if ok and task.goal_reached(state, values):
+        if reaches_goal(task, new, props, task.init_values):
             row.update(found=True, length=len(new), reused=reused(remaining, new))
         else:
             row["reason"] = "the plan does not reach the goal from the changed state"

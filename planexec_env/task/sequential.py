@@ -142,6 +142,18 @@ def simulate(task: Task, actions: Sequence[int]) -> Tuple[bool, int, np.ndarray,
     return True, props, values, -1
 
 
+def reaches_goal(task: Task, actions: Sequence[int], props: int, values) -> bool:
+    """Whether ``actions`` apply in sequence from ``props``/``values`` and end in a goal
+    state (TILs ignored)."""
+    view = sequential_view(task)
+    values = np.array(values, dtype=float)
+    for a in actions:
+        if not view[a].applicable(props, values):
+            return False
+        props, values = view[a].apply(props, values)
+    return task.goal_reached(props, values)
+
+
 def retime(task: Task, actions: Sequence[int], epsilon: float = 0.001, start: float = 0.0,
            values=None):
     """A time-triggered plan for a sequence of ground actions (see the module docstring);
