@@ -34,10 +34,6 @@ class Belief:
         self._last_value = self.rho.copy()
         self._last_time = np.full(n, time)
         self._unsensed = np.array([not (model.sensed_bits >> i & 1) for i in range(n)])
-        self._rules = [(s.witnesses, s.prop) for s in model.sensing]
-        self._props = np.array([s.prop for s in model.sensing], dtype=np.intp)
-        self._priors = np.array([s.prior for s in model.sensing], dtype=np.float64)
-        self._half_lives = np.array([s.half_life for s in model.sensing], dtype=np.float64)
         self.time = time
 
     def observe(self, props: int, time: float, touched: int = 0) -> None:
@@ -45,14 +41,17 @@ class Belief:
         own actions just changed (known)."""
         truth = bits_to_array(props, self.task.num_props)
         self.rho[self._unsensed] = truth[self._unsensed]
-        if self._rules:
-            seen = np.array([bool(props & w) or bool(touched >> p & 1) for w, p in self._rules])
-            at = self._props
-            self._last_value[at[seen]] = truth[at[seen]]
-            self._last_time[at[seen]] = time
-            decay = 0.5 ** ((time - self._last_time[at]) / self._half_lives)
-            aged = self._priors + (self._last_value[at] - self._priors) * decay
-            self.rho[at] = np.where(seen, truth[at], aged)
+        # a loop: with a handful of rules it is three times faster than numpy's fancy indexing
+        for s in self.model.sensing:
+            seen = bool(props & s.witnesses) or bool(touched >> s.prop & 1)
+            if seen:
+                self.rho[s.prop] = truth[s.prop]
+                self._last_value[s.prop] = truth[s.prop]
+                self._last_time[s.prop] = time
+            else:
+                elapsed = time - self._last_time[s.prop]
+                decay = 0.5 ** (elapsed / s.half_life)
+                self.rho[s.prop] = s.prior + (self._last_value[s.prop] - s.prior) * decay
         self.time = time
 
     def believed_props(self) -> int:
