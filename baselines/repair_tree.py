@@ -144,7 +144,7 @@ class RepairingTree:
             node = self.parent[node]
         return out
 
-    def repair(self, state: int, failed: int, mv: Optional[MultiValuedTask] = None,
+    def repair(self, state: int, failed: int,
                accept=None) -> Optional[Tuple[int, List[int]]]:
         """Repair tasks ``<S, G_t>`` for ``t = failed .. l`` (``failed``: the position in the
         window of the action that cannot run, 0-based, so ``G_t = path[failed]`` first).
@@ -303,10 +303,11 @@ class EstimationModel:
         best: Optional[Tuple[int, int, float]] = None
         for length in range(min(2, left), min(left, max_length) + 1):
             fits_any = False
+            # x2..x7 depend on the window only; x1 is the depth
+            window = window_features(mv, regressed[start + length], plan[start:start + length],
+                                     0)[1:]
             for depth in range(length + 1, max_depth + 1):
-                root = regressed[start + length]
-                delta = self.seconds(window_features(mv, root, plan[start:start + length],
-                                                     depth))
+                delta = self.seconds((float(depth),) + window)
                 trace.append((length, depth, delta))
                 if delta >= time_limit:
                     break
@@ -434,7 +435,7 @@ class ReactiveMonitor:
 
     def build_next(self) -> Optional[RepairingTree]:
         """Builds the repairing structure of the next window; None when the plan is covered."""
-        start = sum(len(t.window) for t in self.trees)
+        start = self.records[-1].start + self.records[-1].length if self.records else 0
         if start >= len(self.plan):
             return None
         limit = (self.latency if not self.trees else self.latency * len(self.trees[-1].window))
@@ -457,20 +458,16 @@ class ReactiveMonitor:
     def tree_for(self, position: int) -> RepairingTree:
         """The tree whose window holds plan position ``position`` (built on demand)."""
         while True:
-            start = 0
-            for tree in self.trees:
-                if start <= position < start + len(tree.window):
+            for tree, record in zip(self.trees, self.records):
+                if record.start <= position < record.start + record.length:
                     return tree
-                start += len(tree.window)
             if self.build_next() is None:
                 raise IndexError(f"plan position {position} is past the plan's end")
 
     def window_start(self, tree: RepairingTree) -> int:
-        start = 0
-        for t in self.trees:
+        for t, record in zip(self.trees, self.records):
             if t is tree:
-                return start
-            start += len(t.window)
+                return record.start
         raise ValueError("not one of this monitor's trees")
 
     def repair(self, props: int, values, position: int) -> Optional["Recovery"]:
@@ -486,7 +483,7 @@ class ReactiveMonitor:
             return not self.task.num_fluents or reaches_goal(
                 self.task, recovery + self.plan[start + t:], props, values)
 
-        found = tree.repair(state, position - start, self.mv, accept)
+        found = tree.repair(state, position - start, accept)
         elapsed = time.perf_counter() - began
         if found is None:
             return None

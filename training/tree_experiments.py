@@ -34,7 +34,7 @@ from planexec_env.planning import make_planner, plan_task
 from planexec_env.planning.schedule import ground_steps
 from planexec_env.task import load_task
 from planexec_env.task.model import Task
-from planexec_env.task.sequential import reaches_goal, retime, sequential_view
+from planexec_env.task.sequential import reaches_goal, retime, sequential_view, simulate
 from planexec_env.task.writer import problem_text
 
 from baselines.repair_tree import MAX_DEPTH, MAX_LENGTH
@@ -163,11 +163,7 @@ class FailureCase:
 
 
 def _state_before(task: Task, plan: Sequence[int], k: int) -> int:
-    view = sequential_view(task)
-    props, values = task.init_bits(), task.init_values.copy()
-    for a in plan[:k]:
-        props, values = view[a].apply(props, values)
-    return props
+    return simulate(task, plan[:k])[1]
 
 
 def _changes(task: Task, action, props: int, rng) -> Dict[str, List[Tuple[str, bool]]]:
