@@ -390,7 +390,7 @@ class DispatchEnv(gym.Env):
         return sum(1 for i in self.task.goal_pos if props >> int(i) & 1)
 
     def _observation(self) -> dict:
-        mask = self.action_masks()[:self.max_nodes].astype(np.float32)
+        mask = self.action_masks()[:self.max_nodes]
         return build_observation(self.layout, self.executor, mask, self._owners,
                                  self._schema_ids)
 

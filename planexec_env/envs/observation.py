@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 from ..plans.graph import END, INSTANT, START
 from ..sim.executor import DONE, EXECUTING, PENDING, Executor
+from ..kernels import fill_observation
 
 NODE_KINDS = (START, END, INSTANT)
 STATUSES = (PENDING, EXECUTING, DONE)
@@ -56,11 +57,6 @@ class ObservationLayout:
         })
 
 
-def _squash(x: np.ndarray) -> np.ndarray:
-    """Time slacks into [-1, 1] (tanh; +-inf give +-1)."""
-    return np.tanh(x)
-
-
 def _template(layout: ObservationLayout, ex: Executor, owners: List[int],
               schema_ids: List[int]) -> np.ndarray:
     """The per-node features that only change with the plan (cached per plan graph)."""
@@ -88,41 +84,23 @@ def _template(layout: ObservationLayout, ex: Executor, owners: List[int],
 
 def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
                       owners: List[int], schema_ids: List[int]) -> dict:
+    """The observation of the executor's current state; ``mask`` is the dispatch mask over
+    the first ``max_nodes`` actions."""
     g = ex.graph
     L = layout
     cached = getattr(ex, "_observation_template", None)
     if cached is None or cached[0] is not g:
-        cached = (g, _template(layout, ex, owners, schema_ids))
+        til_times = np.array([t.time for t in ex.task.tils[:L.max_deadlines]], dtype=np.float64)
+        cached = (g, _template(layout, ex, owners, schema_ids), til_times)
         ex._observation_template = cached
     feats = cached[1].copy()
-    k = min(g.num_nodes, L.max_nodes)
-    status = ex.status[:k]
-    feats[:k, 4:7] = _STATUS_ONE_HOT[status]
-    feats[:k, 7] = ex.failed_attempts[:k] > 0
-    base = 8 + len(L.schemas) + L.robots
-    now = ex.relative_now()
-    d = ex.stn.d
-    kinds = g.kinds[:k]
-    prob = np.where((status == PENDING) & (kinds != END), ex.probabilities()[:k], 0.0)
-    prob[0] = 0.0
-    feats[:k, base] = prob
-    feats[:k, base + 1] = _squash((-d[:k, 0] - now) / L.time_scale)
-    feats[:k, base + 2] = _squash((d[0, :k] - now) / L.time_scale)
-    feats[:k, base + 4] = mask[:k]
     beliefs = np.zeros(L.max_props, dtype=np.float32)
-    m = min(len(ex.belief.rho), L.max_props)
-    beliefs[:m] = ex.belief.rho[:m]
     fluents = np.zeros(L.max_fluents, dtype=np.float32)
-    v = ex.world.values / L.value_scale
-    v[np.isnan(v)] = 0.0
-    m = min(len(v), L.max_fluents)
-    fluents[:m] = np.minimum(np.maximum(v[:m], -10.0), 10.0)
-    clock = np.array([min(ex.now / L.time_scale, 10.0)], dtype=np.float32)
+    clock = np.zeros(1, dtype=np.float32)
     deadlines = np.full(L.max_deadlines, -1.0, dtype=np.float32)
-    tils = ex.task.tils[:L.max_deadlines]
-    if tils:
-        times = np.array([t.time for t in tils])
-        deadlines[:len(tils)] = np.minimum(np.maximum((times - ex.now) / L.time_scale, -1.0),
-                                           10.0)
+    fill_observation(feats, _STATUS_ONE_HOT, ex.status, ex.failed_attempts, g.kinds, END,
+                     ex.probabilities(), ex.stn.d, ex.relative_now(), ex.now, L.time_scale,
+                     mask, 8 + len(L.schemas) + L.robots, ex.belief.rho, beliefs,
+                     ex.world.values, L.value_scale, fluents, clock, cached[2], deadlines)
     return {"nodes": feats, "beliefs": beliefs, "fluents": fluents, "clock": clock,
             "deadlines": deadlines}

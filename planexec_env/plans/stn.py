@@ -5,7 +5,7 @@ weight ``ub`` and ``v -> u`` with weight ``-lb``. The network is consistent iff 
 graph has no negative cycle (Dechter, Meiri & Pearl 1991). Node 0 is the reference (the plan
 start, at time 0): ``earliest(n) = -D[n, 0]``, ``latest(n) = D[0, n]``.
 
-:meth:`STN.add_constraint` updates the matrix in O(n^2) (numpy) instead of recomputing
+:meth:`STN.add_constraint` updates the matrix in O(n^2) (a compiled kernel) instead of recomputing
 Floyd-Warshall, which is what fixing an executed node's actual time needs on every step.
 """
 
@@ -14,6 +14,8 @@ from __future__ import annotations
 from typing import Iterable, Tuple
 
 import numpy as np
+
+from ..kernels import stn_add_edge
 
 INF = float("inf")
 #: Slack for rounding: times are sums of durations and epsilons (34.003 - 34.002 < 0.001).
@@ -66,7 +68,7 @@ class STN:
         if w + d[v, u] < -TOLERANCE:
             self.consistent = False
             return False
-        np.minimum(d, d[:, u, None] + w + d[None, v, :], out=d)
+        stn_add_edge(d, u, v, float(w))
         return self.consistent
 
     def add_constraint(self, u: int, v: int, lb: float, ub: float) -> bool:

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..task.model import Task
 from .ground import GroundModel
+from ..kernels import observe_beliefs
 
 
 def bits_to_array(bits: int, n: int) -> np.ndarray:
@@ -33,25 +34,26 @@ class Belief:
         self.rho = self.padded[:n]
         self._last_value = self.rho.copy()
         self._last_time = np.full(n, time)
-        self._unsensed = np.array([not (model.sensed_bits >> i & 1) for i in range(n)])
+        self._unsensed = np.array([i for i in range(n) if not model.sensed_bits >> i & 1],
+                                  dtype=np.int64)
+        rules = model.sensing
+        self._sensed_prop = np.array([r.prop for r in rules], dtype=np.int64)
+        witnesses = [[i for i in range(n) if r.witnesses >> i & 1] for r in rules]
+        self._witness_ptr = np.cumsum([0] + [len(w) for w in witnesses]).astype(np.int64)
+        self._witness_idx = np.array([i for w in witnesses for i in w], dtype=np.int64)
+        self._prior = np.array([r.prior for r in rules], dtype=np.float64)
+        self._half_life = np.array([r.half_life for r in rules], dtype=np.float64)
+        self._bytes = (n + 7) // 8 or 1
         self.time = time
 
     def observe(self, props: int, time: float, touched: int = 0) -> None:
         """Updates rho at ``time`` from the true ``props``; ``touched`` are facts the agent's
         own actions just changed (known)."""
-        truth = bits_to_array(props, self.task.num_props)
-        self.rho[self._unsensed] = truth[self._unsensed]
-        # a loop: with a handful of rules it is three times faster than numpy's fancy indexing
-        for s in self.model.sensing:
-            seen = bool(props & s.witnesses) or bool(touched >> s.prop & 1)
-            if seen:
-                self.rho[s.prop] = truth[s.prop]
-                self._last_value[s.prop] = truth[s.prop]
-                self._last_time[s.prop] = time
-            else:
-                elapsed = time - self._last_time[s.prop]
-                decay = 0.5 ** (elapsed / s.half_life)
-                self.rho[s.prop] = s.prior + (self._last_value[s.prop] - s.prior) * decay
+        observe_beliefs(self.rho, self._last_value, self._last_time, self._unsensed,
+                        np.frombuffer(props.to_bytes(self._bytes, "little"), dtype=np.uint8),
+                        np.frombuffer(touched.to_bytes(self._bytes, "little"), dtype=np.uint8),
+                        self._sensed_prop, self._witness_ptr, self._witness_idx, self._prior,
+                        self._half_life, float(time))
         self.time = time
 
     def believed_props(self) -> int:

@@ -33,18 +33,25 @@ from ..task.expressions import holds
 from ..task.model import Task
 from .belief import Belief
 from .ground import GroundModel
+from ..kernels import OPS, plan_vectors
 from .repair import RepairRequest, RepairResult
 from .world import World, WorldEvent
 
 PENDING, EXECUTING, DONE = 0, 1, 2
 # ``c op f`` is ``f flipped(op) c``; comparisons with NaN (an undefined fluent) are false
 _FLIPPED = {"<=": ">=", "<": ">", ">=": "<=", ">": "<", "==": "=="}
-_COMPARE = {"<=": np.less_equal, "<": np.less, ">=": np.greater_equal, ">": np.greater,
-            "==": np.equal}
 CAUSE_ORDER = ("action_failed", "temporal_violation", "precondition_false")
 STATUS_NAMES = ("pending", "executing", "done")
 TRIGGERS = ("action_failed", "precondition_false", "temporal_violation")
 TOLERANCE = 1e-6
+
+
+def _csr(rows: List[Set[int]]):
+    """Compressed rows (``ptr``, ``idx``) of a list of index sets, for the kernels."""
+    ptr = np.zeros(len(rows) + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum([len(r) for r in rows])
+    idx = np.array([i for r in rows for i in sorted(r)], dtype=np.int64)
+    return ptr, idx
 
 
 @dataclass
@@ -162,13 +169,22 @@ class Executor:
         g, p, n = self.graph, self.order_problem, self.graph.num_nodes
         self._startlike = np.isin(g.kinds, (START, INSTANT))
         self._startlike[0] = False
-        self._pred_pop = np.zeros((n, n), dtype=np.float32)  # float: blocked = preds @ x
-        self._pred_plan = np.zeros((n, n), dtype=np.float32)
+        pop_preds: List[Set[int]] = [set() for _ in range(n)]
+        plan_preds: List[Set[int]] = [set() for _ in range(n)]
         for e in g.edges:
             if e.lb > 0 and e.source != 0:
-                self._pred_plan[e.target, e.source] = 1.0
+                plan_preds[e.target].add(e.source)
                 if e.label != "causal":
-                    self._pred_pop[e.target, e.source] = 1.0
+                    pop_preds[e.target].add(e.source)
+        self._pop_ptr, self._pop_idx = _csr(pop_preds)
+        self._plan_ptr, self._plan_idx = _csr(plan_preds)
+        # the per-state vectors of kernels.plan_vectors, filled once per state version
+        self._q = np.zeros(n)
+        self._due = np.zeros(n, dtype=np.bool_)
+        self._due_plan = np.zeros(n, dtype=np.bool_)
+        self._mask_base = np.zeros(n, dtype=np.bool_)
+        self._false_due = np.zeros(n, dtype=np.bool_)
+        self._vectors_version = -1
         self._nodes_of_action: Dict[int, List[int]] = {}
         for i in range(1, n):
             self._nodes_of_action.setdefault(int(g.actions[i]), []).append(i)
@@ -208,8 +224,9 @@ class Executor:
         self._num_nodes = np.array(nodes, dtype=np.int64)
         self._num_fluents = np.array(fluents, dtype=np.int64)
         self._num_consts = np.array(consts, dtype=np.float64)
-        self._num_ops = [(op, np.flatnonzero(np.array(ops) == op)) for op in sorted(set(ops))]
+        self._num_ops = np.array([OPS[op] for op in ops], dtype=np.int64)
         self._num_general = general
+        self._general_false = np.zeros(n, dtype=np.bool_)
 
     def _widen(self, graph: PlanGraph) -> PlanGraph:
         """Duration edges widened to the duration model's range: a sampled duration never
@@ -240,35 +257,37 @@ class Executor:
             self._cache[key] = compute()
         return self._cache[key]
 
+    def _vectors(self) -> None:
+        """Computes the per-node vectors of the current state (once per state version)."""
+        if self._vectors_version == self._version:
+            return
+        values = self.world.values
+        if self._num_general:
+            self._general_false[:] = False
+            for i, c in self._num_general:
+                if not holds(c, values):
+                    self._general_false[i] = True
+        self._next_start, self._late, self._any_false = plan_vectors(
+            self.status, self._startlike, self._pop_ptr, self._pop_idx, self._plan_ptr,
+            self._plan_idx, self.belief.padded, self._pos, self._neg, self._num_nodes,
+            self._num_fluents, self._num_consts, self._num_ops, values, self._general_false,
+            self.stn.d, self.stn.consistent, self.plan_stn.d, self.plan_stn.consistent,
+            self.relative_now(), self.threshold, TOLERANCE, self._q, self._due, self._due_plan,
+            self._mask_base, self._false_due)
+        self._vectors_version = self._version
+
     def probabilities(self) -> np.ndarray:
         """Joint belief of every node's conditions (0 where a numeric condition is false)."""
-        def compute():
-            padded = self.belief.padded
-            q = padded[self._pos].prod(axis=1) * (1.0 - padded[self._neg]).prod(axis=1)
-            values = self.world.values
-            if self._num_nodes.size:
-                v = values[self._num_fluents]
-                ok = np.empty(len(v), dtype=bool)
-                for op, rows in self._num_ops:
-                    ok[rows] = _COMPARE[op](v[rows], self._num_consts[rows])
-                q[self._num_nodes[~ok]] = 0.0
-            for i, c in self._num_general:
-                if q[i] > 0 and not holds(c, values):
-                    q[i] = 0.0
-            return q
-        return self._cached("q", compute)
+        self._vectors()
+        return self._q
 
     def node_probability(self, node: int) -> float:
         """Joint belief of a node's conditions (0 when a numeric condition is false)."""
         return float(self.probabilities()[node])
 
     def _due_vector(self, plan: bool = False) -> np.ndarray:
-        def compute():
-            not_done = (self.status != DONE).astype(np.float32)
-            preds = self._pred_plan if plan else self._pred_pop
-            blocked = preds @ not_done > 0.5
-            return (self.status == PENDING) & self._startlike & ~blocked
-        return self._cached("due_plan" if plan else "due", compute)
+        self._vectors()
+        return self._due_plan if plan else self._due
 
     def due(self, node: int) -> bool:
         """Pending start/instant node whose adaptable-POP predecessors are done."""
@@ -282,14 +301,10 @@ class Executor:
     def mask(self) -> np.ndarray:
         """Which nodes may be dispatched now (bool over the graph's nodes)."""
         def compute():
-            n = self.graph.num_nodes
             if self.done or not self.stn.consistent:
-                return np.zeros(n, dtype=bool)
-            now = self.relative_now()
-            d = self.stn.d
-            earliest, latest = -d[:, 0], d[0, :]
-            out = self._due_vector() & (earliest <= now + TOLERANCE) & \
-                (now <= latest + TOLERANCE) & (self.probabilities() > self.threshold)
+                return np.zeros(self.graph.num_nodes, dtype=bool)
+            self._vectors()
+            out = self._mask_base.copy()
             for a in self.world.running:
                 for node in self._nodes_of_action.get(a, ()):
                     out[node] = False
@@ -342,16 +357,9 @@ class Executor:
         t = self.world.next_event_time()
         if self._interrupts:
             t = min(t, self._interrupts[0].time)
-        now = self.relative_now()
-        # the adaptable POP's earliest starts, and the plan's own (causal links included)
-        for stn, due in ((self.stn, self._due_vector()),
-                         (self.plan_stn, self._due_vector(plan=True))):
-            if not stn.consistent:
-                continue
-            earliest = -stn.d[:, 0]
-            later = due & (earliest > now + TOLERANCE)
-            if later.any():
-                t = min(t, float(earliest[later].min()) + self.offset)
+        self._vectors()  # the next earliest start of a due node, in the POP or the plan
+        if self._next_start < math.inf:
+            t = min(t, self._next_start + self.offset)
         return t
 
     # --- actions --------------------------------------------------------------------------
@@ -524,15 +532,13 @@ class Executor:
                 touched |= action.start.pre_pos_bits | action.start.pre_neg_bits
         self.belief.observe(self.world.props, self.now, touched)
         self._version += 1
-        now = self.relative_now()
-        pending = self.status == PENDING
-        if (pending & (self.stn.d[0, :] < now - TOLERANCE)).any():
+        self._vectors()
+        if self._late:
             self._raise_trigger("temporal_violation")
-        if self.plan_stn.consistent:
-            due = self._due_vector(plan=True) & (-self.plan_stn.d[:, 0] <= now + TOLERANCE)
-            false = due & (self.probabilities() <= self.threshold)
-            if false.any() and self._inherited:
-                false &= ~self._awaiting_inherited()
+        if self._any_false:
+            false = self._false_due
+            if self._inherited:
+                false = false & ~self._awaiting_inherited()
             if false.any():
                 self._raise_trigger("precondition_false")
         if self.world.goal_reached() and not self.world.running:
