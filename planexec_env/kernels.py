@@ -157,9 +157,14 @@ def observe_beliefs(rho, last_value, last_time, unsensed, truth_bytes, touched_b
 
 
 @njit(cache=True)
-def stn_add_edge(d, u, v, w):
-    """``d = min(d, d[:, u] + w + d[v, :])`` in place (the edge ``u -> v`` of weight ``w``
-    added to a shortest-path matrix); the column and row are read before any write."""
+def _stn_edge(d, u, v, w, tol):
+    """Adds the edge ``u -> v`` of weight ``w`` to the shortest-path matrix ``d`` in place
+    (``d = min(d, d[:, u] + w + d[v, :])``, the column and row read before any write); False,
+    with ``d`` unchanged, when it closes a negative cycle."""
+    if w >= d[u, v]:
+        return True
+    if w + d[v, u] < -tol:
+        return False
     n = d.shape[0]
     col = d[:, u].copy()
     row = d[v, :].copy()
@@ -171,3 +176,13 @@ def stn_add_edge(d, u, v, w):
             x = a + row[j]
             if x < d[i, j]:
                 d[i, j] = x
+    return True
+
+
+@njit(cache=True)
+def stn_add_constraint(d, u, v, lb, ub, tol):
+    """``lb <= t(v) - t(u) <= ub`` into the shortest-path matrix ``d``; whether it stays
+    consistent."""
+    if not _stn_edge(d, u, v, ub, tol):
+        return False
+    return _stn_edge(d, v, u, -lb, tol)

@@ -290,7 +290,7 @@ class DispatchEnv(gym.Env):
         ex, cfg = self.executor, self.reward_config
         if self._terminated:
             return 0.0
-        if action < 0 or action >= self.action_space.n or not self.action_masks()[action]:
+        if action < 0 or action >= self.action_space.n or not self._current_mask()[action]:
             self._last_invalid = True
             return -cfg.invalid
         if action == self.WAIT:
@@ -340,10 +340,15 @@ class DispatchEnv(gym.Env):
     def action_masks(self) -> np.ndarray:
         """np.int8 over the action space; WAIT is always 1, REPAIR too unless
         ``repair_when="needed"`` (see the class docstring)."""
+        return self._current_mask().copy()
+
+    def _current_mask(self) -> np.ndarray:
+        """The action mask of the current state, cached per executor state (not a copy:
+        read it, do not change it)."""
         ex = self.executor
         key = None if ex is None else (id(ex), ex.state_key, self._terminated)
         if key is not None and key == self._mask_key:
-            return self._mask_value.copy()
+            return self._mask_value
         out = np.zeros(self.max_nodes + 2, dtype=np.int8)
         if ex is not None and not self._terminated:
             m = ex.mask()
@@ -356,7 +361,7 @@ class DispatchEnv(gym.Env):
             out[self.REPAIR] = bool(ex.recent_triggers) or (
                 not out[:self.max_nodes].any() and not ex.world.running)
         self._mask_key, self._mask_value = key, out
-        return out.copy()
+        return out
 
     def render(self):
         if self.render_mode is None:
@@ -386,11 +391,10 @@ class DispatchEnv(gym.Env):
                                     if action.schema in self._schemas else -1)
 
     def _goals_achieved(self) -> int:
-        props = self.executor.world.props
-        return sum(1 for i in self.task.goal_pos if props >> int(i) & 1)
+        return (self.executor.world.props & self.task.goal_pos_bits).bit_count()
 
     def _observation(self) -> dict:
-        mask = self.action_masks()[:self.max_nodes]
+        mask = self._current_mask()[:self.max_nodes]
         return build_observation(self.layout, self.executor, mask, self._owners,
                                  self._schema_ids)
 

@@ -15,7 +15,7 @@ from typing import Iterable, Tuple
 
 import numpy as np
 
-from ..kernels import stn_add_edge
+from ..kernels import stn_add_constraint
 
 INF = float("inf")
 #: Slack for rounding: times are sums of durations and epsilons (34.003 - 34.002 < 0.001).
@@ -61,24 +61,17 @@ class STN:
         other.n, other.d, other.consistent = self.n, self.d.copy(), self.consistent
         return other
 
-    def _add_edge(self, u: int, v: int, w: float) -> bool:
-        d = self.d
-        if w >= d[u, v]:
-            return self.consistent
-        if w + d[v, u] < -TOLERANCE:
-            self.consistent = False
-            return False
-        stn_add_edge(d, u, v, float(w))
-        return self.consistent
-
     def add_constraint(self, u: int, v: int, lb: float, ub: float) -> bool:
         """Adds ``lb <= t(v) - t(u) <= ub``; returns whether the network is still consistent.
 
-        An inconsistent constraint leaves the matrix as it was and sets ``consistent`` False.
+        An inconsistent constraint sets ``consistent`` False (the matrix then holds the first
+        of its two edges when only the second closes a negative cycle; nothing reads it).
         """
         if not self.consistent:
             return False
-        return self._add_edge(u, v, ub) and self._add_edge(v, u, -lb)
+        self.consistent = bool(stn_add_constraint(self.d, int(u), int(v), float(lb),
+                                                  float(ub), TOLERANCE))
+        return self.consistent
 
     def fix(self, node: int, time: float) -> bool:
         """Fixes ``t(node) = time`` (an executed node's actual time)."""

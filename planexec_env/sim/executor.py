@@ -346,7 +346,7 @@ class Executor:
         return tuple(int(g.actions[n]) for n in nodes)
 
     def running_nodes(self) -> List[int]:
-        return [n for n in range(1, self.graph.num_nodes) if self.status[n] == EXECUTING]
+        return np.flatnonzero(self.status == EXECUTING).tolist()
 
     def next_decision_time(self) -> float:
         """The next world event, the next bail-out, or the next earliest start of a due node

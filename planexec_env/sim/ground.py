@@ -112,3 +112,20 @@ class GroundModel:
                 self.sensing.append(GroundSensing(i, witnesses, rule.prior, rule.half_life))
                 sensed |= 1 << i
         self.sensed_bits = sensed
+        self._live_events = tuple(e for e in self.events if e.rate > 0)
+        self._event_bits = 0   # the facts that decide which events are enabled
+        for e in self._live_events:
+            self._event_bits |= 1 << e.prop | e.cond_pos | e.cond_neg
+        self._enabled_memo: Dict[int, tuple] = {}
+
+    def enabled_events(self, props: int) -> tuple:
+        """``(events, total rate)`` of the exogenous events enabled in ``props`` (memoised
+        on the facts they read)."""
+        key = props & self._event_bits
+        hit = self._enabled_memo.get(key)
+        if hit is None:
+            enabled = tuple(e for e in self._live_events if e.enabled(props))
+            hit = (enabled, sum(e.rate for e in enabled))
+            if len(self._enabled_memo) < 1 << 16:
+                self._enabled_memo[key] = hit
+        return hit

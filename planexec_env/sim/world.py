@@ -101,12 +101,13 @@ class World:
         return self.task.goal_reached(self.props, self.values)
 
     def next_event_time(self) -> float:
-        times = [r.end_time for r in self.running.values()]
-        if self._til < len(self.tils):
-            times.append(self.tils[self._til].time)
-        if self._next_exogenous is not None:
-            times.append(self._next_exogenous[0])
-        return min(times, default=math.inf)
+        t = math.inf if self._next_exogenous is None else self._next_exogenous[0]
+        if self._til < len(self.tils) and self.tils[self._til].time < t:
+            t = self.tils[self._til].time
+        for r in self.running.values():
+            if r.end_time < t:
+                t = r.end_time
+        return t
 
     def future_tils(self):
         """``(time, prop, value)`` of the TILs still to happen (absolute times)."""
@@ -264,8 +265,7 @@ class World:
                 for a in broken]
 
     def _resample_exogenous(self) -> None:
-        enabled = [e for e in self.model.events if e.rate > 0 and e.enabled(self.props)]
-        total = sum(e.rate for e in enabled)
+        enabled, total = self.model.enabled_events(self.props)
         if total <= 0:
             self._next_exogenous = None
             return
