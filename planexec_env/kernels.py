@@ -159,7 +159,8 @@ def observe_beliefs(rho, last_value, last_time, unsensed, truth_bytes, touched_b
 @njit(cache=True)
 def _stn_edge(d, u, v, w, tol):
     """Adds the edge ``u -> v`` of weight ``w`` to the shortest-path matrix ``d`` in place
-    (``d = min(d, d[:, u] + w + d[v, :])``, the column and row read before any write); False,
+    (``d = min(d, d[:, u] + w + d[v, :])``, the column and row read before any write, ties to
+    the new value as in ``np.minimum``); False,
     with ``d`` unchanged, when it closes a negative cycle."""
     if w >= d[u, v]:
         return True
@@ -174,7 +175,7 @@ def _stn_edge(d, u, v, w, tol):
             continue
         for j in range(n):
             x = a + row[j]
-            if x < d[i, j]:
+            if x <= d[i, j]:
                 d[i, j] = x
     return True
 
@@ -186,3 +187,22 @@ def stn_add_constraint(d, u, v, lb, ub, tol):
     if not _stn_edge(d, u, v, ub, tol):
         return False
     return _stn_edge(d, v, u, -lb, tol)
+
+
+@njit(cache=True)
+def floyd_warshall_inplace(d):
+    """All-pairs shortest paths in place: for each ``k``, ``d = min(d, d[:, k] + d[k, :])``
+    with the column and row read before the writes, and ties resolved to the new value as
+    ``np.minimum`` does (so signed zeros match the numpy formulation)."""
+    n = d.shape[0]
+    for k in range(n):
+        col = d[:, k].copy()
+        row = d[k, :].copy()
+        for i in range(n):
+            a = col[i]
+            if a == np.inf:
+                continue
+            for j in range(n):
+                x = a + row[j]
+                if x <= d[i, j]:
+                    d[i, j] = x

@@ -15,7 +15,7 @@ from typing import Iterable, Tuple
 
 import numpy as np
 
-from ..kernels import stn_add_constraint
+from ..kernels import floyd_warshall_inplace, stn_add_constraint
 
 INF = float("inf")
 #: Slack for rounding: times are sums of durations and epsilons (34.003 - 34.002 < 0.001).
@@ -23,11 +23,10 @@ TOLERANCE = 1e-9
 
 
 def floyd_warshall(weights: np.ndarray) -> np.ndarray:
-    """All-pairs shortest paths of a dense weight matrix (``inf`` = no edge), O(n^3) numpy."""
+    """All-pairs shortest paths of a dense weight matrix (``inf`` = no edge), O(n^3)."""
     d = np.array(weights, dtype=np.float64, copy=True)
     np.fill_diagonal(d, np.minimum(np.diag(d), 0.0))
-    for k in range(d.shape[0]):
-        np.minimum(d, d[:, k, None] + d[None, k, :], out=d)
+    floyd_warshall_inplace(d)
     return d
 
 

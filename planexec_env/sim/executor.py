@@ -140,13 +140,17 @@ class Executor:
 
     def _new_stns(self) -> None:
         """The STNs of the adaptable POP and of the plan (causal links kept, for trigger 2),
-        with the executed nodes fixed at their times (in the order they happened)."""
-        n = self.graph.num_nodes
-        after_start = [(0, node, 0.0, math.inf) for node in range(1, n)]
-        self.stn = STN(n, [(e.source, e.target, e.lb, e.ub) for e in self.pop.edges]
-                       + after_start)
-        self.plan_stn = STN(n, [(e.source, e.target, e.lb, e.ub) for e in self.graph.edges]
-                            + after_start)
+        with the executed nodes fixed at their times (in the order they happened). The
+        networks before any fix are computed once per plan."""
+        if getattr(self, "_stn_bases", (None,))[0] is not self.graph:
+            n = self.graph.num_nodes
+            after_start = [(0, node, 0.0, math.inf) for node in range(1, n)]
+            self._stn_bases = (self.graph, STN(n, [(e.source, e.target, e.lb, e.ub)
+                                                   for e in self.pop.edges] + after_start),
+                               STN(n, [(e.source, e.target, e.lb, e.ub)
+                                       for e in self.graph.edges] + after_start))
+        self.stn = self._stn_bases[1].copy()
+        self.plan_stn = self._stn_bases[2].copy()
         for node, t in list(self.executed.items()):
             if node:
                 self._fix(node, t)
