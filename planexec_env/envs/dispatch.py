@@ -5,14 +5,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Dict, Optional, Sequence, Tuple, Union
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from ..planning import PlanCache, plan_task
-from ..sim import Executor, GroundModel, ReplanRepairer, StochasticModel
+from ..sim import EXECUTING, Executor, GroundModel, ReplanRepairer, StochasticModel
 from ..task import Task, load_task
 from .observation import ObservationLayout, build_observation
 
@@ -52,10 +52,14 @@ class SymbolicView:
         self.world = executor.world
         self.task = executor.task
         self.clock = executor.now
-        self.executing = executor.running_nodes()
-        self._key = (self.clock, executor.offset, executor.status.tobytes(),
-                     executor.belief.rho.tobytes(), executor.world.props,
-                     executor.world.values.tobytes())
+        self._status = executor.status.tobytes()
+        self._key = (self.clock, executor.offset, self._status, executor.belief.rho.tobytes(),
+                     executor.world.props, executor.world.values.tobytes())
+
+    @property
+    def executing(self) -> List[int]:
+        """The plan nodes executing when the view was taken."""
+        return [i for i, s in enumerate(self._status) if s == EXECUTING and i]
 
     def __eq__(self, other) -> bool:
         return isinstance(other, SymbolicView) and self._key == other._key

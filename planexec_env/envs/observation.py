@@ -82,22 +82,33 @@ def _template(layout: ObservationLayout, ex: Executor, owners: List[int],
     return feats
 
 
+def _flat_template(layout: ObservationLayout, ex: Executor, owners: List[int],
+                   schema_ids: List[int]) -> np.ndarray:
+    """The whole observation as one float32 vector (nodes, beliefs, fluents, clock,
+    deadlines) holding what only changes with the plan; a step copies it once and views it."""
+    L = layout
+    return np.concatenate([_template(layout, ex, owners, schema_ids).ravel(),
+                           np.zeros(L.max_props + L.max_fluents + 1, dtype=np.float32),
+                           np.full(L.max_deadlines, -1.0, dtype=np.float32)])
+
+
 def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
                       owners: List[int], schema_ids: List[int]) -> dict:
     """The observation of the executor's current state; ``mask`` is the dispatch mask over
-    the first ``max_nodes`` actions."""
+    the first ``max_nodes`` actions. The five arrays are views of one fresh buffer."""
     g = ex.graph
     L = layout
     cached = getattr(ex, "_observation_template", None)
     if cached is None or cached[0] is not g:
         til_times = np.array([t.time for t in ex.task.tils[:L.max_deadlines]], dtype=np.float64)
-        cached = (g, _template(layout, ex, owners, schema_ids), til_times)
+        cached = (g, _flat_template(layout, ex, owners, schema_ids), til_times)
         ex._observation_template = cached
-    feats = cached[1].copy()
-    beliefs = np.zeros(L.max_props, dtype=np.float32)
-    fluents = np.zeros(L.max_fluents, dtype=np.float32)
-    clock = np.zeros(1, dtype=np.float32)
-    deadlines = np.full(L.max_deadlines, -1.0, dtype=np.float32)
+    buf = cached[1].copy()
+    a = L.max_nodes * L.node_features
+    b = a + L.max_props
+    c = b + L.max_fluents
+    feats = buf[:a].reshape(L.max_nodes, L.node_features)
+    beliefs, fluents, clock, deadlines = buf[a:b], buf[b:c], buf[c:c + 1], buf[c + 1:]
     fill_observation(feats, _STATUS_ONE_HOT, ex.status, ex.failed_attempts, g.kinds, END,
                      ex.probabilities(), ex.stn.d, ex.relative_now(), ex.now, L.time_scale,
                      mask, 8 + len(L.schemas) + L.robots, ex.belief.rho, beliefs,

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Dict, List, Optional
+from typing import Dict, List, NamedTuple, Optional
 
 import numpy as np
 
@@ -45,10 +45,9 @@ class Running:
     redirect: Optional[tuple] = None  # (add_bits, delete_bits) replacing the end (bail-out)
 
 
-@dataclass(frozen=True)
-class WorldEvent:
+class WorldEvent(NamedTuple):
     """Something that happened: kind is ``start``, ``end``, ``failure``, ``til`` or
-    ``exogenous``."""
+    ``exogenous`` (an immutable record; a named tuple because steps make many)."""
 
     time: float
     kind: str
