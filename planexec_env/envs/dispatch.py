@@ -355,7 +355,7 @@ class DispatchEnv(gym.Env):
             return self._mask_value
         out = np.zeros(self.max_nodes + 2, dtype=np.int8)
         if ex is not None and not self._terminated:
-            m = ex.mask()
+            m = ex.mask(copy=False)
             k = min(len(m), self.max_nodes)
             out[:k] = m[:k]
         out[self.WAIT] = 1

@@ -101,17 +101,18 @@ def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
     cached = getattr(ex, "_observation_template", None)
     if cached is None or cached[0] is not g:
         til_times = np.array([t.time for t in ex.task.tils[:L.max_deadlines]], dtype=np.float64)
-        cached = (g, _flat_template(layout, ex, owners, schema_ids), til_times)
+        a = L.max_nodes * L.node_features
+        cached = (g, _flat_template(layout, ex, owners, schema_ids), til_times, a,
+                  a + L.max_props, a + L.max_props + L.max_fluents,
+                  8 + len(L.schemas) + L.robots)
         ex._observation_template = cached
-    buf = cached[1].copy()
-    a = L.max_nodes * L.node_features
-    b = a + L.max_props
-    c = b + L.max_fluents
+    _, template, til_times, a, b, c, base = cached
+    buf = template.copy()
     feats = buf[:a].reshape(L.max_nodes, L.node_features)
     beliefs, fluents, clock, deadlines = buf[a:b], buf[b:c], buf[c:c + 1], buf[c + 1:]
     fill_observation(feats, _STATUS_ONE_HOT, ex.status, ex.failed_attempts, g.kinds, END,
                      ex.probabilities(), ex.stn.d, ex.relative_now(), ex.now, L.time_scale,
-                     mask, 8 + len(L.schemas) + L.robots, ex.belief.rho, beliefs,
-                     ex.world.values, L.value_scale, fluents, clock, cached[2], deadlines)
+                     mask, base, ex.belief.rho, beliefs, ex.world.values, L.value_scale, fluents,
+                     clock, til_times, deadlines)
     return {"nodes": feats, "beliefs": beliefs, "fluents": fluents, "clock": clock,
             "deadlines": deadlines}

@@ -74,7 +74,11 @@ class STN:
 
     def fix(self, node: int, time: float) -> bool:
         """Fixes ``t(node) = time`` (an executed node's actual time)."""
-        return self.add_constraint(0, node, time, time)
+        if not self.consistent:
+            return False
+        t = float(time)
+        self.consistent = bool(stn_add_constraint(self.d, 0, int(node), t, t, TOLERANCE))
+        return self.consistent
 
     def would_be_consistent(self, node: int, time: float) -> bool:
         """Whether ``t(node) = time`` keeps the network consistent (no change made)."""

@@ -44,6 +44,7 @@ class Belief:
         self._prior = np.array([r.prior for r in rules], dtype=np.float64)
         self._half_life = np.array([r.half_life for r in rules], dtype=np.float64)
         self._bytes = (n + 7) // 8 or 1
+        self._no_bytes = np.zeros(self._bytes, dtype=np.uint8)
         self.time = time
 
     def observe(self, props: int, time: float, touched: int = 0) -> None:
@@ -51,7 +52,8 @@ class Belief:
         own actions just changed (known)."""
         observe_beliefs(self.rho, self._last_value, self._last_time, self._unsensed,
                         np.frombuffer(props.to_bytes(self._bytes, "little"), dtype=np.uint8),
-                        np.frombuffer(touched.to_bytes(self._bytes, "little"), dtype=np.uint8),
+                        np.frombuffer(touched.to_bytes(self._bytes, "little"), dtype=np.uint8)
+                        if touched else self._no_bytes,
                         self._sensed_prop, self._witness_ptr, self._witness_idx, self._prior,
                         self._half_life, float(time))
         self.time = time

@@ -189,6 +189,7 @@ class Executor:
         self._mask_base = np.zeros(n, dtype=np.bool_)
         self._false_due = np.zeros(n, dtype=np.bool_)
         self._vectors_version = -1
+        self._mask_key = None
         self._nodes_of_action: Dict[int, List[int]] = {}
         for i in range(1, n):
             self._nodes_of_action.setdefault(int(g.actions[i]), []).append(i)
@@ -302,21 +303,25 @@ class Executor:
         are done: the node the plan says to execute next."""
         return bool(self._due_vector(plan=True)[node])
 
-    def mask(self) -> np.ndarray:
-        """Which nodes may be dispatched now (bool over the graph's nodes)."""
-        def compute():
+    def mask(self, copy: bool = True) -> np.ndarray:
+        """Which nodes may be dispatched now (bool over the graph's nodes); ``copy=False``
+        returns the cached array itself (read it, do not change it)."""
+        key = (self._version, self.done)
+        if self._mask_key != key:
             if self.done or not self.stn.consistent:
-                return np.zeros(self.graph.num_nodes, dtype=bool)
-            self._vectors()
-            out = self._mask_base.copy()
-            for a in self.world.running:
-                for node in self._nodes_of_action.get(a, ()):
-                    out[node] = False
-                if a in self._inherited:
-                    inv_pos, inv_neg = self._inherited[a]
-                    out &= ~(((self._deletes & inv_pos) != 0) | ((self._adds & inv_neg) != 0))
-            return out
-        return self._cached("mask", compute).copy()
+                out = np.zeros(self.graph.num_nodes, dtype=bool)
+            else:
+                self._vectors()
+                out = self._mask_base.copy()
+                for a in self.world.running:
+                    for node in self._nodes_of_action.get(a, ()):
+                        out[node] = False
+                    if a in self._inherited:
+                        inv_pos, inv_neg = self._inherited[a]
+                        out &= ~(((self._deletes & inv_pos) != 0) |
+                                 ((self._adds & inv_neg) != 0))
+            self._mask_key, self._mask = key, out
+        return self._mask.copy() if copy else self._mask
 
     def order_state(self) -> OrderState:
         """The current state for the order extractor (paper 000, Phase 2)."""
@@ -477,7 +482,9 @@ class Executor:
     def state_key(self) -> tuple:
         """Changes whenever anything a mask or observation reads may have changed (the envs'
         per-step caches)."""
-        return (self._version, self.done, frozenset(self._fresh_triggers))
+        # within one version the fresh triggers only grow (a dispatch clears them and then
+        # bumps the version), so their count tells their changes apart
+        return (self._version, self.done, len(self._fresh_triggers))
 
     @property
     def recent_triggers(self) -> Set[str]:

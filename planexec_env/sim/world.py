@@ -93,8 +93,10 @@ class World:
 
     def invariant_holds(self, a: int) -> bool:
         pos, neg = self._inv[a]
-        return (self.props & pos) == pos and not self.props & neg and \
-            all(holds(c, self.values) for c in self.task.actions[a].inv_num)
+        if (self.props & pos) != pos or self.props & neg:
+            return False
+        inv_num = self.task.actions[a].inv_num
+        return not inv_num or all(holds(c, self.values) for c in inv_num)
 
     def goal_reached(self) -> bool:
         return self.task.goal_reached(self.props, self.values)
@@ -257,7 +259,11 @@ class World:
             self.props &= ~(1 << prop)
 
     def _check_invariants(self) -> List[WorldEvent]:
+        if not self.running:
+            return []
         broken = [a for a in sorted(self.running) if not self.invariant_holds(a)]
+        if not broken:
+            return []
         for a in broken:
             self._undo(self.running.pop(a))
         return [WorldEvent(self.time, "failure", a, reason="over-all condition violated")
