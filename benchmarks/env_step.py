@@ -4,7 +4,8 @@
 
 The policy picks uniformly among the valid dispatch actions and WAIT, and REPAIRs when a
 replanning trigger is active. Steps that REPAIR are timed separately (they call the planner),
-so "steps/s" is the simulator + mask + observation throughput. Memory: tracemalloc of one
+so "steps/s" is the simulator + mask + observation throughput. One untimed episode first loads
+the compiled kernels (numba). Memory: tracemalloc of one
 constructed and reset env (the shared task/plan caches included).
 """
 
@@ -38,6 +39,9 @@ def main() -> None:
     tracemalloc.stop()
 
     rng = np.random.default_rng(args.seed)
+    began = time.perf_counter()
+    warm_up(env, rng)
+    warm_up_time = time.perf_counter() - began
     step_time = repair_time = 0.0
     steps = repairs = 0
     successes = 0
@@ -77,12 +81,27 @@ def main() -> None:
     print(f"| steps/s (repairs excluded) | {steps / step_time:,.0f} |")
     print(f"| steps/s per episode, median | {statistics.median(per_episode):,.0f} |")
     print(f"| repairs | {repairs}, {repair_time / max(1, repairs) * 1e3:.1f} ms mean |")
+    print(f"| warm-up episode, untimed above (kernels loaded or compiled) | {warm_up_time:.2f} s |")
     print(f"| memory of one env after reset (tracemalloc) | {current / 2**20:.1f} MiB "
           f"(peak {peak / 2**20:.1f} MiB) |")
     joint_steps, joint_time, joint_repairs = multi_agent(args.episodes, args.seed)
     print(f"| multi-agent joint steps/s (DispatchParallelEnv, repairs excluded) | "
           f"{joint_steps / joint_time:,.0f} ({joint_steps} joint steps, {joint_repairs} "
           f"repairs) |")
+
+
+def warm_up(env, rng) -> None:
+    """One untimed episode: the compiled kernels load from numba's on-disk cache (or compile,
+    on a fresh checkout) at their first call."""
+    obs, info = env.reset(seed=10**6)
+    done = False
+    while not done:
+        if info["triggers"]:
+            action = env.REPAIR
+        else:
+            action = int(rng.choice(np.flatnonzero(env.action_masks()[:env.REPAIR])))
+        obs, reward, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
 
 
 def multi_agent(episodes: int, seed: int):

@@ -6,7 +6,8 @@ both can load, with a uniformly random valid action in each.
 pddlgymnasium pins gymnasium 0.29, which conflicts with ours, so it runs in its own venv
 (``benchmarks/.pddlgym-venv``, created with ``pip install pddlgymnasium`` on first use) and
 reports its steps/s; planexec runs here on the same domain and problem files (problem 0 of
-PDDLGym's ordering). Only ``env.step`` is timed on both sides, not action sampling or reset.
+PDDLGym's ordering). Only ``env.step`` is timed on both sides, not action sampling or reset; planexec's compiled
+kernels are loaded by untimed steps first.
 A planexec step dispatches a plan node (or WAIT); a PDDLGym step applies a ground operator.
 """
 
@@ -61,11 +62,24 @@ def ensure_venv() -> Path:
     return python
 
 
+def warm_up(env, rng, steps: int = 200) -> None:
+    """Untimed steps first: the compiled kernels load from numba's on-disk cache (or compile,
+    on a fresh checkout) at their first call."""
+    env.reset(seed=10**6)
+    for _ in range(steps):
+        mask = env.action_masks()
+        _, _, terminated, truncated, _ = env.step(int(rng.choice(np.flatnonzero(
+            mask[:env.REPAIR]))))
+        if terminated or truncated:
+            env.reset()
+
+
 def ours(domain: str, problem: str, steps: int) -> float:
     from planexec_env.envs import make_dispatch_env
 
     env = make_dispatch_env(domain, problem)
     rng = np.random.default_rng(0)
+    warm_up(env, rng)
     done_steps, spent, episode = 0, 0.0, 0
     while done_steps < steps:
         env.reset(seed=episode)

@@ -190,6 +190,7 @@ class Executor:
         self._false_due = np.zeros(n, dtype=np.bool_)
         self._vectors_version = -1
         self._mask_key = None
+        self._next_decision_version = -1
         self._nodes_of_action: Dict[int, List[int]] = {}
         for i in range(1, n):
             self._nodes_of_action.setdefault(int(g.actions[i]), []).append(i)
@@ -360,7 +361,10 @@ class Executor:
     def next_decision_time(self) -> float:
         """The next world event, the next bail-out, or the next earliest start of a due node
         (in the adaptable POP or in the plan)."""
-        return self._cached("next_decision", self._next_decision_time)
+        if self._next_decision_version != self._version:
+            self._next_decision = self._next_decision_time()
+            self._next_decision_version = self._version
+        return self._next_decision
 
     def _next_decision_time(self) -> float:
         t = self.world.next_event_time()
