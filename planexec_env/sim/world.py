@@ -83,9 +83,11 @@ class World:
     def conditions_hold(self, snap, extra_pos: int = 0, extra_neg: int = 0, extra_num=()) -> bool:
         pos = snap.pre_pos_bits | extra_pos
         neg = snap.pre_neg_bits | extra_neg
-        return (self.props & pos) == pos and not self.props & neg and \
-            all(holds(c, self.values) for c in snap.num_pre) and \
-            all(holds(c, self.values) for c in extra_num)
+        if (self.props & pos) != pos or self.props & neg:
+            return False
+        values = self.values
+        return all(holds(c, values) for c in snap.num_pre) and \
+            all(holds(c, values) for c in extra_num)
 
     def invariant_bits(self, a: int):
         """``(pos, neg)`` bitsets of ground action ``a``'s over-all conditions."""
