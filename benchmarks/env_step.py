@@ -6,7 +6,7 @@ The policy picks uniformly among the valid dispatch actions and WAIT, and REPAIR
 replanning trigger is active. Steps that REPAIR are timed separately (they call the planner),
 so "steps/s" is the simulator + mask + observation throughput. One untimed episode first loads
 the compiled kernels (numba). Memory: tracemalloc of one
-constructed and reset env (the shared task/plan caches included).
+constructed and reset env (the shared task/plan caches included), measured after the timing.
 """
 
 from __future__ import annotations
@@ -32,12 +32,7 @@ def main() -> None:
 
     import planexec_env  # noqa: F401
 
-    tracemalloc.start()
     env = gym.make("planexec/Delivery-v0").unwrapped
-    env.reset(seed=args.seed)
-    current, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-
     rng = np.random.default_rng(args.seed)
     began = time.perf_counter()
     warm_up(env, rng)
@@ -71,6 +66,16 @@ def main() -> None:
         successes += info["success"]
         per_episode.append(ep_steps / ep_time if ep_time else 0.0)
 
+    joint_steps, joint_time, joint_repairs = multi_agent(args.episodes, args.seed)
+
+    # memory last: steps after a tracemalloc session run about 20% slower
+    tracemalloc.start()
+    fresh = gym.make("planexec/Delivery-v0").unwrapped
+    fresh.reset(seed=args.seed)
+    current, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    del fresh
+
     print(f"# env_step benchmark, {time.strftime('%Y-%m-%d')}, {platform.machine()}, "
           f"python {platform.python_version()}, one process")
     print()
@@ -84,7 +89,6 @@ def main() -> None:
     print(f"| warm-up episode, untimed above (kernels loaded or compiled) | {warm_up_time:.2f} s |")
     print(f"| memory of one env after reset (tracemalloc) | {current / 2**20:.1f} MiB "
           f"(peak {peak / 2**20:.1f} MiB) |")
-    joint_steps, joint_time, joint_repairs = multi_agent(args.episodes, args.seed)
     print(f"| multi-agent joint steps/s (DispatchParallelEnv, repairs excluded) | "
           f"{joint_steps / joint_time:,.0f} ({joint_steps} joint steps, {joint_repairs} "
           f"repairs) |")
