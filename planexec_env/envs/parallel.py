@@ -91,7 +91,7 @@ class DispatchParallelEnv(ParallelEnv):
     def reset(self, seed: Optional[int] = None, options: Optional[dict] = None):
         _, info = self._env.reset(seed=seed, options=options)
         self.agents = list(self.possible_agents)
-        self._owners = self._owner_vector()
+        self._set_owners(self._owner_vector())
         return self._observations(), {a: self._agent_info(info, a, False, False)
                                       for a in self.agents}
 
@@ -113,7 +113,7 @@ class DispatchParallelEnv(ParallelEnv):
                 invalid[agent] = True
                 penalties[agent] -= env.reward_config.invalid
                 continue
-            if not env.action_masks()[action]:
+            if not env._current_mask()[action]:
                 if self._was_valid_at_start(action):
                     conflicts[agent] = True
                 else:
@@ -125,7 +125,7 @@ class DispatchParallelEnv(ParallelEnv):
         if any(action == self.REPAIR for _, action in dispatches) and not env._terminated:
             team += env._act(self.REPAIR)
             acted = True
-            self._owners = self._owner_vector()
+            self._set_owners(self._owner_vector())
         if not acted and any(action == self.WAIT for _, action in dispatches):
             team += env._act(self.WAIT)
         team, terminated, truncated = env._end_step(before, team)
@@ -163,6 +163,14 @@ class DispatchParallelEnv(ParallelEnv):
                 owners[n] = robots.index(args[0])
         return owners
 
+    def _set_owners(self, owners: np.ndarray) -> None:
+        """The owner of each node, and per agent its ownership as the observation's float
+        column and as an int8 mask (they change only with the plan)."""
+        self._owners = owners
+        self._owned = [(owners == i).astype(np.float32) for i in range(len(self.possible_agents))]
+        self._owned_mask = [(owners == i).astype(np.int8)
+                            for i in range(len(self.possible_agents))]
+
     def _agent_index(self, agent: str) -> int:
         return self.possible_agents.index(agent)
 
@@ -174,19 +182,19 @@ class DispatchParallelEnv(ParallelEnv):
 
     def _agent_mask(self, agent: str, mask: np.ndarray) -> np.ndarray:
         out = mask.copy()
-        out[:self.WAIT] &= (self._owners == self._agent_index(agent)).astype(np.int8)
+        out[:self.WAIT] &= self._owned_mask[self._agent_index(agent)]
         return out
 
     def _observations(self) -> dict:
         env = self._env
         shared = env._observation()
-        mask = env.action_masks()
+        mask = env._current_mask()  # cached per state and never written to: safe to keep
         self._mask_at_start = mask
         out = {}
         for agent in self.agents:
             i = self._agent_index(agent)
             inner = dict(shared)
-            inner["owned"] = (self._owners == i).astype(np.float32)
+            inner["owned"] = self._owned[i].copy()
             one_hot = np.zeros(len(self.possible_agents), dtype=np.float32)
             one_hot[i] = 1.0
             inner["agent"] = one_hot
