@@ -81,3 +81,14 @@ def test_brute_force_on_integer_grid():
         brute = any(all(lb <= t[v] - t[u] <= ub for u, v, lb, ub in cs)
                     for t in itertools.product(range(-12, 13), repeat=3) if t[0] == 0)
         assert STN(3, [c for c in cs if c[0] != c[1]]).consistent == brute
+
+
+def test_fix_if_consistent_fixes_inside_the_window_only():
+    # 0 -> 1 in [2, 5], 1 -> 2 in [1, 1]
+    stn = STN(3, [(0, 1, 2.0, 5.0), (1, 2, 1.0, 1.0)])
+    before = stn.d.copy()
+    assert not stn.fix_if_consistent(1, 6.0)           # after the latest time: untouched
+    assert stn.consistent and np.array_equal(stn.d, before)
+    assert stn.fix_if_consistent(1, 3.0)
+    assert stn.earliest(2) == stn.latest(2) == 4.0     # the fix propagated to node 2
+    assert not stn.fix_if_consistent(2, 4.5) and stn.consistent

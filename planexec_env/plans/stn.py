@@ -80,6 +80,15 @@ class STN:
         self.consistent = bool(stn_add_constraint(self.d, 0, int(node), t, t, TOLERANCE))
         return self.consistent
 
+    def fix_if_consistent(self, node: int, time: float) -> bool:
+        """Fixes ``t(node) = time`` only when that keeps the network consistent (otherwise
+        nothing changes); whether it did."""
+        d, t = self.d, float(time)
+        if not (self.consistent and -d[node, 0] <= t + TOLERANCE and t <= d[0, node] + TOLERANCE):
+            return False
+        self.consistent = bool(stn_add_constraint(d, 0, int(node), t, t, TOLERANCE))
+        return self.consistent
+
     def would_be_consistent(self, node: int, time: float) -> bool:
         """Whether ``t(node) = time`` keeps the network consistent (no change made)."""
         return self.consistent and self.earliest(node) <= time + TOLERANCE and \

@@ -512,8 +512,7 @@ class Executor:
         if not self.stn.fix(node, t):
             self._raise_trigger("temporal_violation")
         self.executed[node] = t
-        if self.plan_stn.would_be_consistent(node, t):  # the plan's own view, for trigger 2
-            self.plan_stn.fix(node, t)
+        self.plan_stn.fix_if_consistent(node, t)  # the plan's own view, for trigger 2
 
     def _after_events(self, events: List[WorldEvent]) -> None:
         touched = 0
