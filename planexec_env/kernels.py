@@ -157,6 +157,21 @@ def observe_beliefs(rho, last_value, last_time, unsensed, truth_bytes, touched_b
 
 
 @njit(cache=True)
+def _relax(d, col, row):
+    """``d[i, j] = min(d[i, j], col[i] + row[j])`` in place, ties to the new value as
+    ``np.minimum`` does (``col`` and ``row`` are copies, read before any write)."""
+    n = d.shape[0]
+    for i in range(n):
+        a = col[i]
+        if a == np.inf:
+            continue
+        for j in range(n):
+            x = a + row[j]
+            if x <= d[i, j]:
+                d[i, j] = x
+
+
+@njit(cache=True)
 def _stn_edge(d, u, v, w, tol):
     """Adds the edge ``u -> v`` of weight ``w`` to the shortest-path matrix ``d`` in place
     (``d = min(d, d[:, u] + w + d[v, :])``, the column and row read before any write, ties to
@@ -166,17 +181,7 @@ def _stn_edge(d, u, v, w, tol):
         return True
     if w + d[v, u] < -tol:
         return False
-    n = d.shape[0]
-    col = d[:, u].copy()
-    row = d[v, :].copy()
-    for i in range(n):
-        a = col[i] + w
-        if a == np.inf:
-            continue
-        for j in range(n):
-            x = a + row[j]
-            if x <= d[i, j]:
-                d[i, j] = x
+    _relax(d, d[:, u] + w, d[v, :].copy())
     return True
 
 
@@ -194,15 +199,5 @@ def floyd_warshall_inplace(d):
     """All-pairs shortest paths in place: for each ``k``, ``d = min(d, d[:, k] + d[k, :])``
     with the column and row read before the writes, and ties resolved to the new value as
     ``np.minimum`` does (so signed zeros match the numpy formulation)."""
-    n = d.shape[0]
-    for k in range(n):
-        col = d[:, k].copy()
-        row = d[k, :].copy()
-        for i in range(n):
-            a = col[i]
-            if a == np.inf:
-                continue
-            for j in range(n):
-                x = a + row[j]
-                if x <= d[i, j]:
-                    d[i, j] = x
+    for k in range(d.shape[0]):
+        _relax(d, d[:, k].copy(), d[k, :].copy())
