@@ -21,6 +21,30 @@ from numba import njit
 OPS = {"<=": 0, "<": 1, ">=": 2, ">": 3, "==": 4}
 
 
+def csr(rows):
+    """Compressed rows ``(ptr, idx)`` of a list of index collections (row ``r`` is
+    ``idx[ptr[r]:ptr[r + 1]]``, sorted), the kernels' format for adjacency lists."""
+    ptr = np.zeros(len(rows) + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum([len(r) for r in rows])
+    idx = np.array([i for r in rows for i in sorted(r)], dtype=np.int64)
+    return ptr, idx
+
+
+@njit(cache=True)
+def _bit(bitset_bytes, i):
+    """Bit ``i`` of a little-endian byte array."""
+    return (bitset_bytes[i >> 3] >> (i & 7)) & 1
+
+
+@njit(cache=True)
+def _all_done(status, ptr, idx, i):
+    """Whether every node in row ``i`` of a CSR adjacency has status done (2)."""
+    for k in range(ptr[i], ptr[i + 1]):
+        if status[idx[k]] != 2:
+            return False
+    return True
+
+
 @njit(cache=True)
 def _compare(v, op, c):
     if op == 0:
@@ -69,17 +93,8 @@ def plan_vectors(status, startlike, pop_ptr, pop_idx, plan_ptr, plan_idx, padded
             q[i] = 0.0
         pending = status[i] == 0
         candidate = pending and startlike[i]
-        due[i] = candidate
-        due_plan[i] = candidate
-        if candidate:
-            for k in range(pop_ptr[i], pop_ptr[i + 1]):
-                if status[pop_idx[k]] != 2:
-                    due[i] = False
-                    break
-            for k in range(plan_ptr[i], plan_ptr[i + 1]):
-                if status[plan_idx[k]] != 2:
-                    due_plan[i] = False
-                    break
+        due[i] = candidate and _all_done(status, pop_ptr, pop_idx, i)
+        due_plan[i] = candidate and _all_done(status, plan_ptr, plan_idx, i)
         earliest = -d_pop[i, 0]
         mask[i] = due[i] and earliest <= now + tol and now <= d_pop[0, i] + tol \
             and q[i] > threshold
@@ -135,19 +150,16 @@ def observe_beliefs(rho, last_value, last_time, unsensed, truth_bytes, touched_b
     ages towards its prior. ``truth_bytes``/``touched_bytes`` are little-endian bitsets."""
     for k in range(unsensed.shape[0]):
         i = unsensed[k]
-        rho[i] = float((truth_bytes[i >> 3] >> (i & 7)) & 1)
+        rho[i] = float(_bit(truth_bytes, i))
     for r in range(sensed_prop.shape[0]):
         i = sensed_prop[r]
-        seen = False
+        seen = (i >> 3) < touched_bytes.shape[0] and _bit(touched_bytes, i) == 1
         for k in range(witness_ptr[r], witness_ptr[r + 1]):
-            w = witness_idx[k]
-            if (truth_bytes[w >> 3] >> (w & 7)) & 1:
-                seen = True
+            if seen:
                 break
-        if (i >> 3) < touched_bytes.shape[0] and (touched_bytes[i >> 3] >> (i & 7)) & 1:
-            seen = True
+            seen = _bit(truth_bytes, witness_idx[k]) == 1
         if seen:
-            value = float((truth_bytes[i >> 3] >> (i & 7)) & 1)
+            value = float(_bit(truth_bytes, i))
             rho[i] = value
             last_value[i] = value
             last_time[i] = time

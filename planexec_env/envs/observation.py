@@ -8,9 +8,9 @@ from typing import List, Sequence
 import numpy as np
 from gymnasium import spaces
 
+from ..kernels import fill_observation
 from ..plans.graph import END, INSTANT, START
 from ..sim.executor import DONE, EXECUTING, PENDING, Executor
-from ..kernels import fill_observation
 
 NODE_KINDS = (START, END, INSTANT)
 STATUSES = (PENDING, EXECUTING, DONE)

@@ -5,8 +5,9 @@ weight ``ub`` and ``v -> u`` with weight ``-lb``. The network is consistent iff 
 graph has no negative cycle (Dechter, Meiri & Pearl 1991). Node 0 is the reference (the plan
 start, at time 0): ``earliest(n) = -D[n, 0]``, ``latest(n) = D[0, n]``.
 
-:meth:`STN.add_constraint` updates the matrix in O(n^2) (a compiled kernel) instead of recomputing
-Floyd-Warshall, which is what fixing an executed node's actual time needs on every step.
+:meth:`STN.add_constraint` updates the matrix in O(n^2) (a compiled kernel) instead of
+recomputing Floyd-Warshall, which is what fixing an executed node's actual time needs on every
+step.
 """
 
 from __future__ import annotations
@@ -74,20 +75,12 @@ class STN:
 
     def fix(self, node: int, time: float) -> bool:
         """Fixes ``t(node) = time`` (an executed node's actual time)."""
-        if not self.consistent:
-            return False
-        t = float(time)
-        self.consistent = bool(stn_add_constraint(self.d, 0, int(node), t, t, TOLERANCE))
-        return self.consistent
+        return self.add_constraint(0, node, time, time)
 
     def fix_if_consistent(self, node: int, time: float) -> bool:
         """Fixes ``t(node) = time`` only when that keeps the network consistent (otherwise
         nothing changes); whether it did."""
-        d, t = self.d, float(time)
-        if not (self.consistent and -d[node, 0] <= t + TOLERANCE and t <= d[0, node] + TOLERANCE):
-            return False
-        self.consistent = bool(stn_add_constraint(d, 0, int(node), t, t, TOLERANCE))
-        return self.consistent
+        return self.would_be_consistent(node, time) and self.fix(node, time)
 
     def would_be_consistent(self, node: int, time: float) -> bool:
         """Whether ``t(node) = time`` keeps the network consistent (no change made)."""

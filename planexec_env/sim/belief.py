@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..kernels import csr, observe_beliefs
 from ..task.model import Task
 from .ground import GroundModel
-from ..kernels import observe_beliefs
 
 
 def bits_to_array(bits: int, n: int) -> np.ndarray:
@@ -38,9 +38,8 @@ class Belief:
                                   dtype=np.int64)
         rules = model.sensing
         self._sensed_prop = np.array([r.prop for r in rules], dtype=np.int64)
-        witnesses = [[i for i in range(n) if r.witnesses >> i & 1] for r in rules]
-        self._witness_ptr = np.cumsum([0] + [len(w) for w in witnesses]).astype(np.int64)
-        self._witness_idx = np.array([i for w in witnesses for i in w], dtype=np.int64)
+        self._witness_ptr, self._witness_idx = csr(
+            [[i for i in range(n) if r.witnesses >> i & 1] for r in rules])
         self._prior = np.array([r.prior for r in rules], dtype=np.float64)
         self._half_life = np.array([r.half_life for r in rules], dtype=np.float64)
         self._bytes = (n + 7) // 8 or 1

@@ -25,6 +25,7 @@ from typing import Dict, List, Optional, Set
 
 import numpy as np
 
+from ..kernels import OPS, csr, plan_vectors
 from ..planning.plan import TimeTriggeredPlan
 from ..plans.graph import END, INSTANT, START, PlanContext, PlanGraph, build_plan_graph
 from ..plans.orders import OrderProblem, OrderState
@@ -33,7 +34,6 @@ from ..task.expressions import holds
 from ..task.model import Task
 from .belief import Belief
 from .ground import GroundModel
-from ..kernels import OPS, plan_vectors
 from .repair import RepairRequest, RepairResult
 from .world import World, WorldEvent
 
@@ -44,14 +44,6 @@ CAUSE_ORDER = ("action_failed", "temporal_violation", "precondition_false")
 STATUS_NAMES = ("pending", "executing", "done")
 TRIGGERS = ("action_failed", "precondition_false", "temporal_violation")
 TOLERANCE = 1e-6
-
-
-def _csr(rows: List[Set[int]]):
-    """Compressed rows (``ptr``, ``idx``) of a list of index sets, for the kernels."""
-    ptr = np.zeros(len(rows) + 1, dtype=np.int64)
-    ptr[1:] = np.cumsum([len(r) for r in rows])
-    idx = np.array([i for r in rows for i in sorted(r)], dtype=np.int64)
-    return ptr, idx
 
 
 @dataclass
@@ -180,8 +172,8 @@ class Executor:
                 plan_preds[e.target].add(e.source)
                 if e.label != "causal":
                     pop_preds[e.target].add(e.source)
-        self._pop_ptr, self._pop_idx = _csr(pop_preds)
-        self._plan_ptr, self._plan_idx = _csr(plan_preds)
+        self._pop_ptr, self._pop_idx = csr(pop_preds)
+        self._plan_ptr, self._plan_idx = csr(plan_preds)
         # the per-state vectors of kernels.plan_vectors, filled once per state version
         self._q = np.zeros(n)
         self._due = np.zeros(n, dtype=np.bool_)

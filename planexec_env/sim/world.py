@@ -264,8 +264,6 @@ class World:
         if not self.running:
             return []
         broken = [a for a in sorted(self.running) if not self.invariant_holds(a)]
-        if not broken:
-            return []
         for a in broken:
             self._undo(self.running.pop(a))
         return [WorldEvent(self.time, "failure", a, reason="over-all condition violated")
