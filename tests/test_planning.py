@@ -1,5 +1,7 @@
 """Real planners on the running example, epsilon separation, typed failures, the plan cache."""
 
+import subprocess
+import sys
 import time
 
 import pytest
@@ -109,6 +111,32 @@ def test_worker_kills_a_call_that_ignores_its_limit():
         assert worker.call("math", "sqrt", (16.0,), hard_limit=30).value == 4.0  # restarted
     finally:
         worker.kill()
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie waiting for its reaper does not)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_worker_dies_with_its_parent():
+    parent = subprocess.Popen(
+        [sys.executable, "-c", "from planexec_env.planning.worker import WorkerProcess\n"
+         "w = WorkerProcess(); w._ensure(); print(w._proc.pid, flush=True)\n"
+         "w.call('time', 'sleep', (600,), hard_limit=600)"], stdout=subprocess.PIPE, text=True)
+    child = int(parent.stdout.readline())
+    assert _alive(child)
+    time.sleep(0.5)  # the child is in its call
+    parent.kill()
+    parent.wait()
+    deadline = time.perf_counter() + 10
+    while _alive(child) and time.perf_counter() < deadline:
+        time.sleep(0.05)
+    assert not _alive(child), "the planner worker outlived the process that started it"
 
 
 def test_worker_reports_a_crash_and_an_exception():

@@ -199,6 +199,9 @@ class DispatchEnv(gym.Env):
         self.WAIT = self.max_nodes
         self.REPAIR = self.max_nodes + 1
         self.action_space = spaces.Discrete(self.max_nodes + 2)
+        self._blank_mask = np.zeros(self.max_nodes + 2, dtype=np.int8)
+        self._blank_mask[self.WAIT] = 1
+        self._blank_mask[self.REPAIR] = repair_when == "always"
         self.observation_space = self.layout.space()
         self.executor: Optional[Executor] = None
 
@@ -353,17 +356,17 @@ class DispatchEnv(gym.Env):
         key = None if ex is None else (id(ex), ex.state_key, self._terminated)
         if key is not None and key == self._mask_key:
             return self._mask_value
-        out = np.zeros(self.max_nodes + 2, dtype=np.int8)
-        if ex is not None and not self._terminated:
+        out = self._blank_mask.copy()  # WAIT set, and REPAIR when "always"
+        if ex is None or self._terminated:
+            out[self.REPAIR] = 1
+        else:
             m = ex.mask(copy=False)
             k = min(len(m), self.max_nodes)
-            out[:k] = m[:k]
-        out[self.WAIT] = 1
-        if self.repair_when == "always" or ex is None or self._terminated:
-            out[self.REPAIR] = 1
-        else:  # "needed": a trigger since the last dispatch, or nothing to dispatch or run
-            out[self.REPAIR] = bool(ex.recent_triggers) or (
-                not out[:self.max_nodes].any() and not ex.world.running)
+            out[:k] = m[:k].view(np.int8)
+            if self.repair_when == "needed":
+                # a trigger since the last dispatch, or nothing to dispatch or run
+                out[self.REPAIR] = ex.has_recent_triggers or (
+                    not np.count_nonzero(out[:self.max_nodes]) and not ex.world.running)
         self._mask_key, self._mask_value = key, out
         return out
 

@@ -4,7 +4,8 @@ In-process planners (Kairos is a native extension) may ignore their own timeout 
 interpreter. Each call is therefore run in a child process (``python -m
 planexec_env.planning.worker``, so no user ``__main__`` is re-imported); if the child does not
 answer within the hard limit it is killed, and a fresh one is started on the next call, so the
-caller never hangs. The child is reused between calls: its start-up is paid once.
+caller never hangs. The child is reused between calls: its start-up is paid once. It dies
+with its parent (a killed evaluation leaves no planner running).
 
 Protocol: length-prefixed pickles on the child's stdin and on a private copy of its stdout;
 the child's fd 1 is pointed at its stderr (a temporary file) so that native code printing to
@@ -22,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 import traceback
 from dataclasses import dataclass
 from typing import Any, Optional, Tuple
@@ -58,7 +60,35 @@ def _read(stream):
     return pickle.loads(_read_exact(stream, size))
 
 
+def _die_with_parent(parent: int) -> None:
+    """Ends this worker when the process that started it dies (killed, crashed), so that a
+    planner call that ignores its own limit does not outlive it. On Linux the kernel sends
+    SIGKILL (``PR_SET_PDEATHSIG``); elsewhere, and in case the parent died first, a thread
+    polls the parent id (it needs the GIL, which native planners may hold). Linux's signal
+    follows the parent's thread that started the worker: a worker started from a thread that
+    ends is restarted at the next call."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    if os.getppid() != parent:
+        os._exit(1)
+    threading.Thread(target=watch, daemon=True).start()
+
+
 def _serve() -> None:
+    parent = int(os.environ.get("PLANEXEC_WORKER_PARENT", os.getppid()))
+    _die_with_parent(parent)
     channel = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
     sys.stdout = sys.stderr
@@ -91,7 +121,8 @@ class WorkerProcess:
         self._stderr = tempfile.TemporaryFile()
         self._proc = subprocess.Popen(
             [sys.executable, "-m", "planexec_env.planning.worker"], stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE, stderr=self._stderr, start_new_session=True)
+            stdout=subprocess.PIPE, stderr=self._stderr, start_new_session=True,
+            env=dict(os.environ, PLANEXEC_WORKER_PARENT=str(os.getpid())))
 
     def _stderr_tail(self) -> str:
         if self._stderr is None:

@@ -245,7 +245,7 @@ class Executor:
     # --- queries --------------------------------------------------------------------------
 
     def relative_now(self) -> float:
-        return self.now - self.offset
+        return self.world.time - self.offset
 
     def _cached(self, name: str, compute):
         key = (name, self._version)
@@ -270,8 +270,8 @@ class Executor:
             self._plan_idx, self.belief.padded, self._pos, self._neg, self._num_nodes,
             self._num_fluents, self._num_consts, self._num_ops, values, self._general_false,
             self.stn.d, self.stn.consistent, self.plan_stn.d, self.plan_stn.consistent,
-            self.relative_now(), self.threshold, TOLERANCE, self._q, self._due, self._due_plan,
-            self._mask_base, self._false_due)
+            self.world.time - self.offset, self.threshold, TOLERANCE, self._q, self._due,
+            self._due_plan, self._mask_base, self._false_due)
         self._vectors_version = self._version
 
     def probabilities(self) -> np.ndarray:
@@ -487,12 +487,17 @@ class Executor:
         """The triggers raised since the last dispatch (or repair)."""
         return set(self._fresh_triggers)
 
+    @property
+    def has_recent_triggers(self) -> bool:
+        """Whether a trigger was raised since the last dispatch (or repair)."""
+        return bool(self._fresh_triggers)
+
     def _raise_trigger(self, name: str) -> None:
         self.triggers.add(name)
         self._fresh_triggers.add(name)
 
     def _record_start(self, node: int) -> None:
-        t = self.relative_now()
+        t = self.world.time - self.offset
         if self.graph.kinds[node] == START:
             self.status[node] = EXECUTING
             self._active[int(self.graph.actions[node])] = node
@@ -520,7 +525,7 @@ class Executor:
                 if start is not None:  # an action of the current plan
                     end = int(self.graph.partner[start])
                     self.status[start] = self.status[end] = DONE
-                    self._fix(end, self.relative_now())
+                    self._fix(end, self.world.time - self.offset)
             elif ev.kind == "exogenous" and ev.reason == "injected":
                 touched |= 1 << ev.prop  # a fault the executive is told about
             elif ev.kind == "failure":
@@ -536,7 +541,8 @@ class Executor:
                     self._retract(start)
                 # trying reveals whether the action's conditions hold
                 touched |= action.start.pre_pos_bits | action.start.pre_neg_bits
-        self.belief.observe(self.world.props, self.now, touched)
+        world = self.world
+        self.belief.observe(world.props, world.time, touched)
         self._version += 1
         self._vectors()
         if self._late:
@@ -547,7 +553,7 @@ class Executor:
                 false = false & ~self._awaiting_inherited()
             if false.any():
                 self._raise_trigger("precondition_false")
-        if self.world.goal_reached() and not self.world.running:
+        if not world.running and world.goal_reached():
             self.done = True
             if self.metrics.goal_time is None:
-                self.metrics.goal_time = self.now
+                self.metrics.goal_time = world.time
