@@ -8,8 +8,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planexec_env.kernels import (OPS, fill_observation, floyd_warshall_inplace,
-                                  observe_beliefs, plan_vectors, stn_add_constraint)
+from planexec_env.kernels import (FLAG_ROWS, OPS, fill_observation, floyd_warshall_inplace,
+                                  observe_beliefs, pack, plan_tables, plan_vectors,
+                                  stn_add_constraint)
 
 
 def _weights(seed: int, n: int) -> np.ndarray:
@@ -137,37 +138,45 @@ def test_plan_vectors_match_their_definitions(seed, n):
     now, threshold, tol = float(rng.integers(-3, 4)), float(rng.choice([0.0, 0.5])), 1e-6
     padded = np.concatenate([rho, [1.0, 0.0]])
     width = max(1, max(map(len, pos)), max(map(len, neg)))
-    out = [np.zeros(n)] + [np.zeros(n, dtype=np.bool_) for _ in range(4)]
-    next_start, late, any_false = plan_vectors(
-        status, startlike, *_csr(pop_preds), *_csr(plan_preds), padded,
+    q_out, flags = np.zeros(n), np.zeros((len(FLAG_ROWS), n), dtype=np.bool_)
+    tables = plan_tables(
+        startlike, *_csr(pop_preds), *_csr(plan_preds),
         _padded_indices(pos, width, props), _padded_indices(neg, width, props + 1),
         np.array([c[0] for c in numeric], dtype=np.int64),
         np.array([c[1] for c in numeric], dtype=np.int64),
-        np.array([c[3] for c in numeric], dtype=np.float64),
-        np.array([OPS[c[2]] for c in numeric], dtype=np.int64), values,
-        np.zeros(n, dtype=np.bool_), d_pop, True, d_plan, True, now, threshold, tol, *out)
+        np.array([OPS[c[2]] for c in numeric], dtype=np.int64))
+    next_start, late, any_false = plan_vectors(
+        status, tables, padded, values, np.array([c[3] for c in numeric], dtype=np.float64),
+        d_pop, d_plan, q_out, flags, True, True, now, threshold, tol)
     q, due, due_plan, mask, false_due, expected_next, expected_late = _plan_vectors_oracle(
         status, startlike, pop_preds, plan_preds, rho, pos, neg, numeric, values, d_pop, d_plan,
         now, threshold, tol)
-    assert np.allclose(out[0], q)
-    for got, want in zip(out[1:], (due, due_plan, mask, false_due)):
+    assert np.allclose(q_out, q)
+    for got, want in zip(flags[:4], (due, due_plan, mask, false_due)):
         assert np.array_equal(got, want)
     assert next_start == expected_next and late == expected_late
     assert any_false == bool(false_due.any())
 
 
+@given(st.lists(st.lists(st.integers(-5, 50), max_size=5), max_size=6))
+def test_pack_round_trips(parts):
+    arrays = [np.array(p, dtype=np.int64) for p in parts]
+    packed = pack(arrays)
+    for k, a in enumerate(arrays):
+        assert packed[packed[k]:packed[k + 1]].tolist() == a.tolist()
+
+
 def test_beliefs_observe_and_age_towards_the_prior():
     # facts 0..4; fact 3 is sensed while fact 0 or 1 holds (prior 0.3, half-life 10)
-    rho = np.array([1.0, 0.0, 0.0, 1.0, 0.0])
-    last_value, last_time = rho.copy(), np.zeros(5)
-    args = (np.array([0, 1, 2, 4], dtype=np.int64), np.array([3], dtype=np.int64),
-            np.array([0, 2], dtype=np.int64), np.array([0, 1], dtype=np.int64),
-            np.array([0.3]), np.array([10.0]))
+    state = np.zeros((3, 5))
+    state[0] = state[1] = [1.0, 0.0, 0.0, 1.0, 0.0]
+    rho, last_time = state[0], state[2]
+    tables = pack([[0, 1, 2, 4], [3], [0, 2], [0, 1]])
+    rates = np.array([[0.3], [10.0]])
 
     def observe(truth_bits, touched_bits, time):
-        truth = np.frombuffer(truth_bits.to_bytes(1, "little"), dtype=np.uint8)
-        touched = np.frombuffer(touched_bits.to_bytes(1, "little"), dtype=np.uint8)
-        observe_beliefs(rho, last_value, last_time, args[0], truth, touched, *args[1:], time)
+        bits = truth_bits.to_bytes(1, "little") + touched_bits.to_bytes(1, "little")
+        observe_beliefs(state, tables, rates, bits, 1, time)
 
     observe(0b00100, 0, 5.0)    # no witness: fact 3 ages from 1 at t=0 towards 0.3
     assert rho[:3].tolist() == [0.0, 0.0, 1.0] and rho[4] == 0.0
@@ -180,19 +189,25 @@ def test_beliefs_observe_and_age_towards_the_prior():
     assert rho[3] == 1.0
 
 
-def test_observation_fill_pads_and_clips():
-    n, max_nodes, features, base = 3, 4, 14, 9
-    feats = np.zeros((max_nodes, features), dtype=np.float32)
-    one_hot = np.eye(3, dtype=np.float32)
-    status = np.array([2, 0, 1], dtype=np.int8)
+def _fill(max_nodes, features, base, props, fluents, deadlines, til_times):
+    """fill_observation into a zero buffer; the five parts as views."""
+    a = max_nodes * features
+    b, c = a + props, a + props + fluents
+    buf = np.zeros(c + 1 + deadlines, dtype=np.float32)
     d = np.array([[0.0, 50.0, np.inf], [0.0, 0.0, 0.0], [-20.0, 0.0, 0.0]])
-    beliefs, fluents = np.zeros(2, dtype=np.float32), np.zeros(3, dtype=np.float32)
-    clock, deadlines = np.zeros(1, dtype=np.float32), np.full(2, -1.0, dtype=np.float32)
-    fill_observation(feats, one_hot, status, np.array([0, 1, 0], dtype=np.int32),
-                     np.array([0, 1, 2], dtype=np.int8), 2, np.array([0.9, 0.8, 0.7]), d, 10.0,
-                     110.0, 100.0, np.array([0, 1, 0, 0], dtype=np.int8), base,
-                     np.array([0.25, 1.0, 0.5]), beliefs, np.array([5000.0, np.nan]), 1000.0,
-                     fluents, clock, np.array([100.0, 150.0, 999.0]), deadlines)
+    fill_observation(buf, features, base, a, b, c, np.array([2, 0, 1], dtype=np.int8),
+                     np.array([0, 1, 0], dtype=np.int32), np.array([0, 1, 2], dtype=np.int8), 2,
+                     np.array([0.9, 0.8, 0.7]), d, np.array([0, 1, 0, 0, 1, 1], dtype=np.int8),
+                     np.array([0.25, 1.0, 0.5]), np.array([5000.0, np.nan]), til_times, 10.0,
+                     110.0, 100.0, 1000.0)
+    return (buf[:a].reshape(max_nodes, features), buf[a:b], buf[b:c], buf[c:c + 1],
+            buf[c + 1:], d)
+
+
+def test_observation_fill_pads_and_clips():
+    n, base = 3, 9
+    feats, beliefs, fluents, clock, deadlines, d = _fill(4, 14, base, 2, 3, 2,
+                                                         np.array([100.0, 150.0, 999.0]))
     assert feats[:n, 4:7].tolist() == [[0, 0, 1], [1, 0, 0], [0, 1, 0]]
     assert feats[:n, 7].tolist() == [0, 1, 0]
     assert np.allclose(feats[:n, base], [0.0, 0.8, 0.0])  # pending non-end nodes only
@@ -202,3 +217,9 @@ def test_observation_fill_pads_and_clips():
     assert beliefs.tolist() == [0.25, 1.0]
     assert fluents.tolist() == [5.0, 0.0, 0.0]
     assert np.allclose(clock, [1.1]) and np.allclose(deadlines, [-0.1, 0.4])
+    # fewer node rows than plan nodes: only the rows there are written; more deadline slots
+    # than TILs: the rest keep the buffer's value
+    feats, beliefs, fluents, clock, deadlines, d = _fill(2, 14, base, 4, 1, 3, np.array([150.0]))
+    assert feats[:, 4:7].tolist() == [[0, 0, 1], [1, 0, 0]]
+    assert beliefs.tolist() == [0.25, 1.0, 0.5, 0.0] and fluents.tolist() == [5.0]
+    assert np.allclose(deadlines, [0.4, 0.0, 0.0])

@@ -7,7 +7,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planexec_env.plans.stn import INF, STN, floyd_warshall, weight_matrix
+from planexec_env.plans.stn import INF, STN, fix_pair, floyd_warshall, weight_matrix
 
 
 def bellman_ford_consistent(n, constraints, tolerance=1e-12):
@@ -92,3 +92,20 @@ def test_fix_if_consistent_fixes_inside_the_window_only():
     assert stn.fix_if_consistent(1, 3.0)
     assert stn.earliest(2) == stn.latest(2) == 4.0     # the fix propagated to node 2
     assert not stn.fix_if_consistent(2, 4.5) and stn.consistent
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 3), st.integers(-4, 6),
+                          st.integers(0, 8)), min_size=1, max_size=6),
+       st.lists(st.tuples(st.integers(1, 3), st.integers(0, 10)), min_size=1, max_size=4))
+def test_fix_pair_is_fix_and_fix_if_consistent(constraints, fixes):
+    cs = [(u, v, lb, lb + w) for u, v, lb, w in constraints if u != v]
+    pop, plan = STN(4, cs[: len(cs) // 2 + 1]), STN(4, cs)
+    pop_ref, plan_ref = pop.copy(), plan.copy()
+    for node, t in fixes:
+        assert fix_pair(pop, plan, node, float(t)) == pop_ref.fix(node, float(t))
+        plan_ref.fix_if_consistent(node, float(t))
+        assert pop.consistent == pop_ref.consistent and plan.consistent == plan_ref.consistent
+        assert np.array_equal(plan.d, plan_ref.d)
+        if pop.consistent:
+            assert np.array_equal(pop.d, pop_ref.d)

@@ -401,9 +401,8 @@ class DispatchEnv(gym.Env):
         return (self.executor.world.props & self.task.goal_pos_bits).bit_count()
 
     def _observation(self) -> dict:
-        mask = self._current_mask()[:self.max_nodes]
-        return build_observation(self.layout, self.executor, mask, self._owners,
-                                 self._schema_ids)
+        return build_observation(self.layout, self.executor, self._current_mask(),
+                                 self._owners, self._schema_ids)
 
     def _info(self) -> dict:
         ex = self.executor

@@ -14,8 +14,7 @@ from ..sim.executor import DONE, EXECUTING, PENDING, Executor
 
 NODE_KINDS = (START, END, INSTANT)
 STATUSES = (PENDING, EXECUTING, DONE)
-#: row ``status`` is the one-hot of a node status (statuses are 0, 1, 2)
-_STATUS_ONE_HOT = np.eye(3, dtype=np.float32)[list(np.argsort(STATUSES))]
+assert STATUSES == (0, 1, 2), "fill_observation's status one-hot puts status s in column 4 + s"
 
 
 @dataclass(frozen=True)
@@ -94,8 +93,9 @@ def _flat_template(layout: ObservationLayout, ex: Executor, owners: List[int],
 
 def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
                       owners: List[int], schema_ids: List[int]) -> dict:
-    """The observation of the executor's current state; ``mask`` is the dispatch mask over
-    the first ``max_nodes`` actions. The five arrays are views of one fresh buffer."""
+    """The observation of the executor's current state; ``mask`` is the action mask (its
+    first ``max_nodes`` entries are the nodes'). The five arrays are views of one fresh
+    buffer."""
     g = ex.graph
     L = layout
     cached = getattr(ex, "_observation_template", None)
@@ -108,11 +108,10 @@ def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
         ex._observation_template = cached
     _, template, til_times, a, b, c, base = cached
     buf = template.copy()
-    feats = buf[:a].reshape(L.max_nodes, L.node_features)
-    beliefs, fluents, clock, deadlines = buf[a:b], buf[b:c], buf[c:c + 1], buf[c + 1:]
-    fill_observation(feats, _STATUS_ONE_HOT, ex.status, ex.failed_attempts, g.kinds, END,
-                     ex.probabilities(), ex.stn.d, ex.relative_now(), ex.now, L.time_scale,
-                     mask, base, ex.belief.rho, beliefs, ex.world.values, L.value_scale, fluents,
-                     clock, til_times, deadlines)
-    return {"nodes": feats, "beliefs": beliefs, "fluents": fluents, "clock": clock,
-            "deadlines": deadlines}
+    now = ex.world.time
+    fill_observation(buf, L.node_features, base, a, b, c, ex.status, ex.failed_attempts,
+                     g.kinds, END, ex.probabilities(), ex.stn.d, mask, ex.belief.rho,
+                     ex.world.values, til_times, now - ex.offset, now, L.time_scale,
+                     L.value_scale)
+    return {"nodes": buf[:a].reshape(L.max_nodes, L.node_features), "beliefs": buf[a:b],
+            "fluents": buf[b:c], "clock": buf[c:c + 1], "deadlines": buf[c + 1:]}

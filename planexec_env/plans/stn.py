@@ -16,7 +16,7 @@ from typing import Iterable, Tuple
 
 import numpy as np
 
-from ..kernels import floyd_warshall_inplace, stn_add_constraint
+from ..kernels import floyd_warshall_inplace, stn_add_constraint, stn_fix_pair
 
 INF = float("inf")
 #: Slack for rounding: times are sums of durations and epsilons (34.003 - 34.002 < 0.001).
@@ -96,3 +96,13 @@ class STN:
     def precedes(self, a: int, b: int) -> bool:
         """Whether every solution has ``t(a) < t(b)``."""
         return bool(self.d[b, a] < 0)
+
+
+def fix_pair(stn: STN, conditional: STN, node: int, time: float) -> bool:
+    """``stn.fix(node, time)`` and ``conditional.fix_if_consistent(node, time)`` in one
+    compiled call (the executor fixes each executed node in the adaptable POP's network and,
+    when it fits, in the plan's); whether ``stn`` is still consistent."""
+    stn.consistent, conditional.consistent = stn_fix_pair(
+        stn.d, stn.consistent, conditional.d, conditional.consistent, int(node), float(time),
+        TOLERANCE)
+    return stn.consistent

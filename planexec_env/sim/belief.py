@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels import csr, observe_beliefs
+from ..kernels import csr, observe_beliefs, pack
 from ..task.model import Task
 from .ground import GroundModel
 
@@ -28,33 +28,33 @@ class Belief:
     def __init__(self, task: Task, model: GroundModel, props: int, time: float = 0.0):
         self.task, self.model = task, model
         n = task.num_props
-        #: rho followed by two constants, 1 and 0: padding for the executor's condition
-        #: tables (``rho`` is a view of the first ``n``, updated in place)
-        self.padded = np.concatenate([bits_to_array(props, n), [1.0, 0.0]])
+        # rows: rho followed by two constants, 1 and 0 (padding for the executor's condition
+        # tables); the last observed value; its time. ``padded`` and ``rho`` are views of
+        # row 0, updated in place.
+        self._state = np.zeros((3, n + 2))
+        self._state[0, :n] = bits_to_array(props, n)
+        self._state[0, n] = 1.0
+        self._state[1, :n] = self._state[0, :n]
+        self._state[2] = time
+        self.padded = self._state[0]
         self.rho = self.padded[:n]
-        self._last_value = self.rho.copy()
-        self._last_time = np.full(n, time)
-        self._unsensed = np.array([i for i in range(n) if not model.sensed_bits >> i & 1],
-                                  dtype=np.int64)
         rules = model.sensing
-        self._sensed_prop = np.array([r.prop for r in rules], dtype=np.int64)
-        self._witness_ptr, self._witness_idx = csr(
-            [[i for i in range(n) if r.witnesses >> i & 1] for r in rules])
-        self._prior = np.array([r.prior for r in rules], dtype=np.float64)
-        self._half_life = np.array([r.half_life for r in rules], dtype=np.float64)
+        self._tables = pack([
+            [i for i in range(n) if not model.sensed_bits >> i & 1],
+            [r.prop for r in rules], *csr([[i for i in range(n) if r.witnesses >> i & 1]
+                                           for r in rules])])
+        self._rates = np.array([[r.prior for r in rules], [r.half_life for r in rules]],
+                               dtype=np.float64).reshape(2, len(rules))
         self._bytes = (n + 7) // 8 or 1
-        self._no_bytes = np.zeros(self._bytes, dtype=np.uint8)
         self.time = time
 
     def observe(self, props: int, time: float, touched: int = 0) -> None:
         """Updates rho at ``time`` from the true ``props``; ``touched`` are facts the agent's
         own actions just changed (known)."""
-        observe_beliefs(self.rho, self._last_value, self._last_time, self._unsensed,
-                        np.frombuffer(props.to_bytes(self._bytes, "little"), dtype=np.uint8),
-                        np.frombuffer(touched.to_bytes(self._bytes, "little"), dtype=np.uint8)
-                        if touched else self._no_bytes,
-                        self._sensed_prop, self._witness_ptr, self._witness_idx, self._prior,
-                        self._half_life, float(time))
+        size = self._bytes
+        observe_beliefs(self._state, self._tables, self._rates,
+                        props.to_bytes(size, "little") + touched.to_bytes(size, "little"),
+                        size, float(time))
         self.time = time
 
     def believed_props(self) -> int:

@@ -25,11 +25,11 @@ from typing import Dict, List, Optional, Set
 
 import numpy as np
 
-from ..kernels import OPS, csr, plan_vectors
+from ..kernels import FLAG_ROWS, OPS, csr, plan_tables, plan_vectors
 from ..planning.plan import TimeTriggeredPlan
 from ..plans.graph import END, INSTANT, START, PlanContext, PlanGraph, build_plan_graph
 from ..plans.orders import OrderProblem, OrderState
-from ..plans.stn import STN
+from ..plans.stn import STN, fix_pair
 from ..task.expressions import holds
 from ..task.model import Task
 from .belief import Belief
@@ -172,14 +172,11 @@ class Executor:
                 plan_preds[e.target].add(e.source)
                 if e.label != "causal":
                     pop_preds[e.target].add(e.source)
-        self._pop_ptr, self._pop_idx = csr(pop_preds)
-        self._plan_ptr, self._plan_idx = csr(plan_preds)
         # the per-state vectors of kernels.plan_vectors, filled once per state version
         self._q = np.zeros(n)
-        self._due = np.zeros(n, dtype=np.bool_)
-        self._due_plan = np.zeros(n, dtype=np.bool_)
-        self._mask_base = np.zeros(n, dtype=np.bool_)
-        self._false_due = np.zeros(n, dtype=np.bool_)
+        self._flags = np.zeros((len(FLAG_ROWS), n), dtype=np.bool_)
+        self._due, self._due_plan, self._mask_base, self._false_due, self._general_false = \
+            self._flags
         self._vectors_version = -1
         self._mask_key = None
         self._next_decision_version = -1
@@ -188,12 +185,14 @@ class Executor:
             self._nodes_of_action.setdefault(int(g.actions[i]), []).append(i)
         # padding indices into Belief.padded: rho there is 1 (for pos) and 0 (for neg)
         width = max(1, max(len(x) for x in p.pos_idx), max(len(x) for x in p.neg_idx))
-        self._pos = np.full((n, width), self.task.num_props, dtype=np.int64)
-        self._neg = np.full((n, width), self.task.num_props + 1, dtype=np.int64)
+        pos = np.full((n, width), self.task.num_props, dtype=np.int64)
+        neg = np.full((n, width), self.task.num_props + 1, dtype=np.int64)
         for i in range(n):
-            self._pos[i, :len(p.pos_idx[i])] = p.pos_idx[i]
-            self._neg[i, :len(p.neg_idx[i])] = p.neg_idx[i]
-        self._numeric_tables(p, n)
+            pos[i, :len(p.pos_idx[i])] = p.pos_idx[i]
+            neg[i, :len(p.neg_idx[i])] = p.neg_idx[i]
+        num_node, num_fluent, num_op = self._numeric_tables(p, n)
+        self._plan_tables = plan_tables(self._startlike, *csr(pop_preds), *csr(plan_preds),
+                                        pos, neg, num_node, num_fluent, num_op)
         # object arrays of Python-int bitsets: ``&`` with an int works elementwise
         self._deletes = np.array([0] + [c.delete for c in g.conditions[1:]], dtype=object)
         self._adds = np.array([0] + [c.add for c in g.conditions[1:]], dtype=object)
@@ -203,10 +202,11 @@ class Executor:
                 self.nominal_durations[i] = self.task.actions[int(g.actions[i])].duration_bounds(
                     self.task.init_values)[0]
 
-    def _numeric_tables(self, problem, n: int) -> None:
+    def _numeric_tables(self, problem, n: int):
         """Numeric conditions of the nodes as arrays: ``fluent op constant`` ones (all of the
-        delivery domain's) are compared in one vectorised step; others are evaluated one by
-        one (``_num_general``)."""
+        delivery domain's) are compared in the kernel, ``(node, fluent, op)`` returned and the
+        constants kept in ``_num_consts``; others are evaluated one by one
+        (``_num_general``)."""
         nodes, fluents, consts, ops, general = [], [], [], [], []
         for i in range(n):
             for c in problem.num_pre[i]:
@@ -219,12 +219,10 @@ class Executor:
                     ops.append(_FLIPPED[op])
                 else:
                     general.append((i, c))
-        self._num_nodes = np.array(nodes, dtype=np.int64)
-        self._num_fluents = np.array(fluents, dtype=np.int64)
         self._num_consts = np.array(consts, dtype=np.float64)
-        self._num_ops = np.array([OPS[op] for op in ops], dtype=np.int64)
         self._num_general = general
-        self._general_false = np.zeros(n, dtype=np.bool_)
+        return (np.array(nodes, dtype=np.int64), np.array(fluents, dtype=np.int64),
+                np.array([OPS[op] for op in ops], dtype=np.int64))
 
     def _widen(self, graph: PlanGraph) -> PlanGraph:
         """Duration edges widened to the duration model's range: a sampled duration never
@@ -266,12 +264,10 @@ class Executor:
                 if not holds(c, values):
                     self._general_false[i] = True
         self._next_start, self._late, self._any_false = plan_vectors(
-            self.status, self._startlike, self._pop_ptr, self._pop_idx, self._plan_ptr,
-            self._plan_idx, self.belief.padded, self._pos, self._neg, self._num_nodes,
-            self._num_fluents, self._num_consts, self._num_ops, values, self._general_false,
-            self.stn.d, self.stn.consistent, self.plan_stn.d, self.plan_stn.consistent,
-            self.world.time - self.offset, self.threshold, TOLERANCE, self._q, self._due,
-            self._due_plan, self._mask_base, self._false_due)
+            self.status, self._plan_tables, self.belief.padded, values, self._num_consts,
+            self.stn.d, self.plan_stn.d, self._q, self._flags, self.stn.consistent,
+            self.plan_stn.consistent, self.world.time - self.offset, self.threshold,
+            TOLERANCE)
         self._vectors_version = self._version
 
     def probabilities(self) -> np.ndarray:
@@ -506,10 +502,10 @@ class Executor:
         self._fix(node, t)
 
     def _fix(self, node: int, t: float) -> None:
-        if not self.stn.fix(node, t):
+        # the plan's own network (trigger 2) takes the time only when it fits it
+        if not fix_pair(self.stn, self.plan_stn, node, t):
             self._raise_trigger("temporal_violation")
         self.executed[node] = t
-        self.plan_stn.fix_if_consistent(node, t)  # the plan's own view, for trigger 2
 
     def _after_events(self, events: List[WorldEvent]) -> None:
         touched = 0

@@ -86,8 +86,8 @@ class World:
         if (self.props & pos) != pos or self.props & neg:
             return False
         values = self.values
-        return all(holds(c, values) for c in snap.num_pre) and \
-            all(holds(c, values) for c in extra_num)
+        return (not snap.num_pre or all(holds(c, values) for c in snap.num_pre)) and \
+            (not extra_num or all(holds(c, values) for c in extra_num))
 
     def invariant_bits(self, a: int):
         """``(pos, neg)`` bitsets of ground action ``a``'s over-all conditions."""
@@ -263,7 +263,8 @@ class World:
     def _check_invariants(self) -> List[WorldEvent]:
         if not self.running:
             return []
-        broken = [a for a in sorted(self.running) if not self.invariant_holds(a)]
+        broken = [a for a in self.running if not self.invariant_holds(a)]
+        broken.sort()
         for a in broken:
             self._undo(self.running.pop(a))
         return [WorldEvent(self.time, "failure", a, reason="over-all condition violated")
