@@ -45,6 +45,8 @@ class SymbolicView:
     env's ``info`` comparable in determinism checks.
     """
 
+    __slots__ = ("executor", "graph", "belief", "world", "task", "clock", "_status", "_key")
+
     def __init__(self, executor: Executor):
         self.executor = executor
         self.graph = executor.graph
@@ -360,9 +362,8 @@ class DispatchEnv(gym.Env):
         if ex is None or self._terminated:
             out[self.REPAIR] = 1
         else:
-            m = ex.mask(copy=False)
-            k = min(len(m), self.max_nodes)
-            out[:k] = m[:k].view(np.int8)
+            m = ex.mask(copy=False)  # no longer than max_nodes (reset and REPAIR check)
+            out[:len(m)] = m
             if self.repair_when == "needed":
                 # a trigger since the last dispatch, or nothing to dispatch or run
                 out[self.REPAIR] = ex.has_recent_triggers or (

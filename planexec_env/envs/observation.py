@@ -104,14 +104,13 @@ def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
         a = L.max_nodes * L.node_features
         cached = (g, _flat_template(layout, ex, owners, schema_ids), til_times, a,
                   a + L.max_props, a + L.max_props + L.max_fluents,
-                  8 + len(L.schemas) + L.robots)
+                  8 + len(L.schemas) + L.robots, (L.max_nodes, L.node_features))
         ex._observation_template = cached
-    _, template, til_times, a, b, c, base = cached
+    _, template, til_times, a, b, c, base, shape = cached
     buf = template.copy()
     now = ex.world.time
-    fill_observation(buf, L.node_features, base, a, b, c, ex.status, ex.failed_attempts,
-                     g.kinds, END, ex.probabilities(), ex.stn.d, mask, ex.belief.rho,
-                     ex.world.values, til_times, now - ex.offset, now, L.time_scale,
-                     L.value_scale)
-    return {"nodes": buf[:a].reshape(L.max_nodes, L.node_features), "beliefs": buf[a:b],
-            "fluents": buf[b:c], "clock": buf[c:c + 1], "deadlines": buf[c + 1:]}
+    fill_observation(buf, shape[1], base, a, b, c, ex.status, ex.failed_attempts, g.kinds,
+                     END, ex.probabilities(), ex.stn.d, mask, ex.belief.rho, ex.world.values,
+                     til_times, now - ex.offset, now, L.time_scale, L.value_scale)
+    return {"nodes": buf[:a].reshape(shape), "beliefs": buf[a:b], "fluents": buf[b:c],
+            "clock": buf[c:c + 1], "deadlines": buf[c + 1:]}

@@ -34,7 +34,7 @@ from ..task.model import Task, bitset
 from .ground import GroundModel
 
 
-@dataclass
+@dataclass(slots=True)
 class Running:
     action: int
     start_time: float
