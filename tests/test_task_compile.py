@@ -4,6 +4,8 @@ import pickle
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE, SUITE_DIR
 from planexec_env.task import compile_files, load_task
@@ -168,3 +170,12 @@ def test_instantaneous_actions_negative_goals_and_assign(tmp_path):
     values = task.init_values.copy()
     values[task.fluent_index["(uses a)"]] = 2  # not below the limit
     assert not on.start.applicable(task.init_bits(), values)
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False, min_value=-1e12, max_value=1e12))
+def test_number_literals_read_back_exactly_and_have_no_exponent(x):
+    from planexec_env.task.writer import number_literal
+
+    text = number_literal(x)
+    assert "e" not in text.lower() and float(text) == x
+

@@ -10,8 +10,16 @@ from .expressions import to_pddl
 from .model import Task
 
 
-def _fmt(x: float) -> str:
-    return str(int(x)) if float(x).is_integer() else repr(float(x))
+def number_literal(x: float) -> str:
+    """A number as PDDL reads it: integers plain, others the shortest decimal that reads back
+    as the same float, never with an exponent (``1e-05`` is not a PDDL number); non-finite
+    values as ``repr`` (no planner reads them, so the planner's error names them)."""
+    x = float(x)
+    if not np.isfinite(x):
+        return repr(x)
+    if x.is_integer():
+        return str(int(x))
+    return np.format_float_positional(x, trim="-")
 
 
 def problem_text(task: Task, props: int, values: Sequence[float], *,
@@ -34,12 +42,12 @@ def problem_text(task: Task, props: int, values: Sequence[float], *,
     objects = "\n    ".join(f"{' '.join(objs)} - {typ}" for typ, objs in by_type.items())
     init = list(task.static_facts)
     init += [task.propositions[i] for i in range(task.num_props) if props >> i & 1]
-    init += [f"(= {f} {_fmt(v)})" for f, v in zip(task.static_fluents, task.static_values)
+    init += [f"(= {f} {number_literal(v)})" for f, v in zip(task.static_fluents, task.static_values)
              if not np.isnan(v)]
-    init += [f"(= {f} {_fmt(v)})" for f, v in zip(task.fluents, values) if not np.isnan(v)]
+    init += [f"(= {f} {number_literal(v)})" for f, v in zip(task.fluents, values) if not np.isnan(v)]
     for t, p, value in tils:
         atom = task.propositions[p]
-        init.append(f"(at {_fmt(t)} {atom if value else f'(not {atom})'})")
+        init.append(f"(at {number_literal(t)} {atom if value else f'(not {atom})'})")
     init += list(extra_init)
     goals = [task.propositions[i] for i in task.goal_pos]
     goals += [f"(not {task.propositions[i]})" for i in task.goal_neg]
