@@ -48,6 +48,7 @@ from planexec_env.plans.td_stn import TimeDependentDuration
 from planexec_env.sim.repair import Interrupt, RepairRequest, RepairResult
 from planexec_env.task import sexpr
 from planexec_env.task.model import Task, bitset
+from planexec_env.task.writer import number_literal
 
 from .replanner import SituatedReplanRepairer, executing_actions
 
@@ -150,8 +151,22 @@ class CompiledBailouts:
     windows: Dict[str, Tuple[BailoutOption, int]] = field(default_factory=dict)
 
 
+#: the planners' time resolution: they print plan times with three decimals
+TIME_STEP = 0.001
+
+
+def _after(x: float) -> float:
+    """``x`` rounded up to the planners' time resolution (a window opens, a worst duration)."""
+    return math.ceil(round(x / TIME_STEP, 6) - 1e-6) * TIME_STEP
+
+
+def _before(x: float) -> float:
+    """``x`` rounded down to the planners' time resolution (a window closes)."""
+    return math.floor(round(x / TIME_STEP, 6) + 1e-6) * TIME_STEP
+
+
 def _num(x: float) -> str:
-    return f"{round(x, 6):g}" if abs(x) < 1e15 else repr(x)
+    return number_literal(round(x, 6))
 
 
 def compile_options(task: Task, options: Sequence[BailoutOption], origin: float,
@@ -178,19 +193,27 @@ def compile_options(task: Task, options: Sequence[BailoutOption], origin: float,
                     continue
                 first = max(lo, origin)
                 worst = f.end(first) - first
+                # windows shrink inwards and durations grow to the planners' resolution, so
+                # that a plan time printed with three decimals falls inside its window and
+                # the planned end is never before the real one
+                opens = 0.0 if first <= origin else _after(first - origin)
+                closes = _before(hi - origin)
+                if closes <= opens:
+                    continue
+                duration = _num(_after(max(worst, 0.0)))
                 name = f"{BAILOUT_PREFIX}{i}_{j}_{k}"
                 window = f"planexec_window_{i}_{j}_{k}"
                 out.predicates.append(window)
                 out.init.append(f"({window})" if first <= origin else
-                                f"(at {_num(first - origin)} ({window}))")
-                out.init.append(f"(at {_num(hi - origin)} (not ({window})))")
+                                f"(at {_num(opens)} ({window}))")
+                out.init.append(f"(at {_num(closes)} (not ({window})))")
                 conditions = [["at", "start", [window]], ["at", "start", [free]]]
                 conditions += [["over", "all", c] for c in invariant]
                 effects = [["at", "start", ["not", [free]]], ["at", "end", [resolved]]]
                 effects += [["at", "end", sexpr.parse(atom)] for atom in option.add]
                 effects += [["at", "end", ["not", sexpr.parse(atom)]] for atom in option.delete]
                 out.actions.append([":durative-action", name, ":parameters", [],
-                                    ":duration", ["=", "?duration", _num(max(worst, 0.0))],
+                                    ":duration", ["=", "?duration", duration],
                                     ":condition", ["and", *conditions],
                                     ":effect", ["and", *effects]])
                 out.windows[name] = (option, k)

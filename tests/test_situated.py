@@ -325,3 +325,23 @@ def test_registry_has_the_situated_baselines():
         assert isinstance(repairer, SituatedReplanRepairer)
         assert repairer.wait_for_executing == waits and not repairer.needs_idle
         assert spec.policy is PlanOrderPolicy
+
+
+def test_bailout_windows_shrink_to_the_planners_time_resolution():
+    """Plan times come back with three decimals: a window opening at 1234.5648 opens at
+    1234.565 in the PDDL, one closing at 1299.9996 closes at 1299.999, and the worst duration
+    10.0004 becomes 10.001, so that a planned bail-out lies in its real window and its planned
+    end is never before the real one (six significant digits, as ``:g`` wrote them, opened
+    the window at 1234.56 and closed it at 1300: both outside)."""
+    from baselines.bailout import BailoutOption, compile_options
+    from planexec_env.plans.td_stn import TimeDependentDuration
+
+    task = load_task(DOMAIN_FILE, RUNNING_EXAMPLE)
+    end = TimeDependentDuration([1234.5648], [10.0004], [-1.0], latest_start=1299.9996)
+    assert end.end(1250.0) == pytest.approx(1244.5652)   # a constant end in the window
+    compiled = compile_options(task, [BailoutOption(0, "wp0", end, ("(robot_at r0 wp0)",))],
+                               origin=0.0)
+    assert "(at 1234.565 (planexec_window_0_0_0))" in compiled.init
+    assert "(at 1299.999 (not (planexec_window_0_0_0)))" in compiled.init
+    (action,) = compiled.actions
+    assert action[action.index(":duration") + 1] == ["=", "?duration", "10.001"]
