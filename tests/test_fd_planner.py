@@ -7,7 +7,7 @@ import time
 import pytest
 
 from planexec_env.planning import FastDownwardPlanner, PlanStatus, make_planner
-from planexec_env.planning import fd_planner
+from planexec_env.planning import external
 from planexec_env.planning.fd_planner import classify, read_fd_plan
 
 pytest.importorskip("up_fast_downward")
@@ -126,8 +126,8 @@ def test_hard_timeout_kills_the_process_group(monkeypatch):
         started.append(popen(*args, **kwargs))
         return started[-1]
 
-    monkeypatch.setattr(fd_planner, "GRACE_SECONDS", 0.2)
-    monkeypatch.setattr(fd_planner.subprocess, "Popen", recording_popen)
+    monkeypatch.setattr(external, "GRACE_SECONDS", 0.2)
+    monkeypatch.setattr(external.subprocess, "Popen", recording_popen)
     began = time.perf_counter()
     result = FastDownwardPlanner().solve_pddl(SLOTS, pigeonhole(), time_limit=0.2)
     # killed at 0.4 s; had the search survived the driver, FD's own limit would stop it at >1 s
@@ -138,7 +138,7 @@ def test_hard_timeout_kills_the_process_group(monkeypatch):
 
 
 def test_fd_own_time_limit_is_a_timeout(monkeypatch):
-    monkeypatch.setattr(fd_planner, "GRACE_SECONDS", 5.0)
+    monkeypatch.setattr(external, "GRACE_SECONDS", 5.0)
     result = FastDownwardPlanner().solve_pddl(SLOTS, pigeonhole(), time_limit=0.3)
     assert result.status is PlanStatus.TIMEOUT and "exit code 23" in result.reason
 

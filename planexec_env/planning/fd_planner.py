@@ -18,17 +18,14 @@ import math
 import os
 import re
 import signal
-import subprocess
 import sys
-import tempfile
-import time
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
+from .external import run_killable, task_files
 from .plan import PlanStep, TimeTriggeredPlan
 from .result import PlannerResult, PlanStatus
 
-GRACE_SECONDS = 2.0
 
 _SOLVED = {0, 1, 2, 3}           # a plan, possibly with a limit hit afterwards (anytime aliases)
 _UNSOLVABLE = {10, 11, 12, 13}   # proved by the translator or search, or search exhausted
@@ -110,28 +107,20 @@ class FastDownwardPlanner:
     def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
                    epsilon: Optional[float] = None) -> PlannerResult:
         """Plans from scratch; ``epsilon`` is unused (the plan is sequential)."""
-        with tempfile.TemporaryDirectory(prefix="planexec-fd-") as tmp:
-            domain, problem = os.path.join(tmp, "d.pddl"), os.path.join(tmp, "p.pddl")
-            Path(domain).write_text(domain_text)
-            Path(problem).write_text(problem_text)
-            cmd = [sys.executable, fd_driver(), "--plan-file", os.path.join(tmp, "plan"),
+        with task_files(domain_text, problem_text, "planexec-fd-") as files:
+            tmp = files.folder
+            cmd = [sys.executable, fd_driver(), "--plan-file", files.path("plan"),
                    "--alias", self.alias,
                    # FD rounds its remaining CPU time down per component: one second more so
-                   # its own limit is never the stricter one (the wall-clock kill below is).
+                   # its own limit is never the stricter one (the wall-clock kill is).
                    "--overall-time-limit", f"{math.ceil(time_limit) + 1}s",
-                   *self.extra_args, domain, problem]
-            began = time.perf_counter()
-            proc = subprocess.Popen(cmd, cwd=tmp, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                    text=True, start_new_session=True)
-            try:
-                stdout, stderr = proc.communicate(timeout=time_limit + GRACE_SECONDS)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.communicate()
-                elapsed = time.perf_counter() - began
-                plan_file = _plan_file(tmp)  # an anytime alias may have written plans already
-                plan_text = Path(plan_file).read_text() if plan_file else ""
-                if "; cost =" in plan_text:  # written completely (the cost line comes last)
+                   *self.extra_args, files.domain, files.problem]
+            run = run_killable(cmd, tmp, time_limit)
+            elapsed = run.elapsed
+            plan_file = _plan_file(tmp)  # an anytime alias may have written plans already
+            plan_text = Path(plan_file).read_text() if plan_file else None
+            if run.timed_out:
+                if plan_text and "; cost =" in plan_text:  # complete (the cost line is last)
                     try:
                         return PlannerResult(PlanStatus.SOLVED, read_fd_plan(plan_text),
                                              self.name, elapsed, settings=self.settings())
@@ -140,18 +129,10 @@ class FastDownwardPlanner:
                 return PlannerResult(PlanStatus.TIMEOUT, None, self.name, elapsed,
                                      reason=f"no plan within {time_limit:g} s (fast downward "
                                             "killed)", settings=self.settings())
-            finally:
-                try:  # translator or search left behind by a dying driver
-                    os.killpg(proc.pid, signal.SIGKILL)
-                except (ProcessLookupError, PermissionError):
-                    pass
-            elapsed = time.perf_counter() - began
-            stdout = (stdout or "").replace(tmp + os.sep, "")  # "p.pddl", not the temp path
-            plan_file = _plan_file(tmp)
-            plan_text = Path(plan_file).read_text() if plan_file else None
+            stdout = run.stdout.replace(tmp + os.sep, "")  # "p.pddl", not the temp path
+            stderr, returncode = run.stderr, run.returncode
         base = dict(planner=self.name, time=elapsed, settings=self.settings())
-        stderr = stderr or ""
-        status, reason = classify(proc.returncode, plan_text is not None, stdout,
+        status, reason = classify(returncode, plan_text is not None, stdout,
                                   domain_text, elapsed, time_limit)
         tail = stderr[-1000:] + stdout[-1000:]
         if status is PlanStatus.SOLVED:

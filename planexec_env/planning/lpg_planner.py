@@ -14,18 +14,14 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
 import stat
-import subprocess
-import tempfile
-import time
 from pathlib import Path
 from typing import Dict, List, Optional
 
+from .external import run_killable, task_files
 from .plan import TimeTriggeredPlan
 from .result import PlannerResult, PlanStatus
 
-GRACE_SECONDS = 2.0
 
 
 def lpg_binary() -> str:
@@ -81,35 +77,26 @@ class LPGPlanner:
         return self._run(domain_text, problem_text, time_limit, input_plan=plan)
 
     def _run(self, domain_text, problem_text, time_limit, input_plan) -> PlannerResult:
-        with tempfile.TemporaryDirectory(prefix="planexec-lpg-") as tmp:
-            domain, problem, out = (os.path.join(tmp, n) for n in ("d.pddl", "p.pddl", "plan"))
-            Path(domain).write_text(domain_text)
-            Path(problem).write_text(problem_text)
-            cmd = [lpg_binary(), "-o", domain, "-f", problem, "-n", "1", "-out", out,
+        with task_files(domain_text, problem_text, "planexec-lpg-") as files:
+            out = files.path("plan")
+            cmd = [lpg_binary(), "-o", files.domain, "-f", files.problem, "-n", "1", "-out", out,
                    "-seed", str(self.seed), "-cputime", str(max(1, int(round(time_limit))))]
             if input_plan is not None:
-                plan_file = os.path.join(tmp, "input.plan")
+                plan_file = files.path("input.plan")
                 Path(plan_file).write_text(input_plan.to_text() + "\n")
                 cmd += ["-input_plan", plan_file]
             cmd += self.extra_args
-            began = time.perf_counter()
-            proc = subprocess.Popen(cmd, cwd=tmp, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                    text=True, start_new_session=True)
-            try:
-                stdout, stderr = proc.communicate(timeout=time_limit + GRACE_SECONDS)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.communicate()
-                return PlannerResult(PlanStatus.TIMEOUT, None, self.name,
-                                     time.perf_counter() - began,
+            run = run_killable(cmd, files.folder, time_limit)
+            if run.timed_out:
+                return PlannerResult(PlanStatus.TIMEOUT, None, self.name, run.elapsed,
                                      reason=f"no plan within {time_limit:g} s (lpg killed)",
                                      settings=self.settings())
-            elapsed = time.perf_counter() - began
+            elapsed, stdout = run.elapsed, run.stdout
             base = dict(planner=self.name, time=elapsed, settings=self.settings())
-            tail = (stderr or "")[-1000:] + (stdout or "")[-1000:]
-            if proc.returncode < 0:
+            tail = run.stderr[-1000:] + stdout[-1000:]
+            if run.returncode < 0:
                 return PlannerResult(PlanStatus.CRASH, None, reason=(
-                    f"lpg killed by signal {-proc.returncode}"), stderr=tail, **base)
+                    f"lpg killed by signal {-run.returncode}"), stderr=tail, **base)
             written = Path(out).read_text() if os.path.exists(out) else None
             if written is not None and any(line.strip().lower() == "no solution"
                                            for line in written.splitlines()):
@@ -123,13 +110,13 @@ class LPGPlanner:
                     return PlannerResult(PlanStatus.CRASH, None, reason=str(e), stderr=tail,
                                          **base)
                 return PlannerResult(PlanStatus.SOLVED, plan, **base)
-            text = (stdout or "").lower()
+            text = stdout.lower()
             if "unsolvable" in text or "no solution" in text or "goals are not reachable" in text:
                 return PlannerResult(PlanStatus.UNSOLVABLE, None, reason="lpg: no plan exists",
                                      **base)
-            if proc.returncode != 0:
+            if run.returncode != 0:
                 return PlannerResult(PlanStatus.CRASH, None, reason=(
-                    f"lpg exited with code {proc.returncode}"), stderr=tail, **base)
+                    f"lpg exited with code {run.returncode}"), stderr=tail, **base)
             if "max time" in text or "cpu time" in text or elapsed >= time_limit * 0.9:
                 return PlannerResult(PlanStatus.TIMEOUT, None, reason=(
                     f"no plan within {time_limit:g} s"), **base)
