@@ -166,7 +166,7 @@ def _before(x: float) -> float:
 
 
 def _num(x: float) -> str:
-    return number_literal(round(x, 6))
+    return number_literal(round_time(x))
 
 
 def compile_options(task: Task, options: Sequence[BailoutOption], origin: float,

@@ -74,9 +74,6 @@ def _part(packed, k):
     return packed[packed[k]:packed[k + 1]]
 
 
-#: the parts of :func:`plan_vectors`' ``tables``, in order (see :func:`plan_tables`)
-PLAN_TABLES = ("startlike", "pop_ptr", "pop_idx", "plan_ptr", "plan_idx", "pos", "neg",
-               "num_node", "num_fluent", "num_op")
 #: the rows of :func:`plan_vectors`' ``flags``: four outputs, then one input
 FLAG_ROWS = ("due", "due_plan", "mask", "false_due", "general_false")
 
@@ -239,8 +236,8 @@ def _relax(d, col, row):
 def _stn_edge(d, u, v, w, tol):
     """Adds the edge ``u -> v`` of weight ``w`` to the shortest-path matrix ``d`` in place
     (``d = min(d, d[:, u] + w + d[v, :])``, the column and row read before any write, ties to
-    the new value as in ``np.minimum``); False,
-    with ``d`` unchanged, when it closes a negative cycle."""
+    the new value as in ``np.minimum``); False, with ``d`` unchanged, when it closes a
+    negative cycle."""
     if w >= d[u, v]:
         return True
     if w + d[v, u] < -tol:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List, Sequence
+from typing import List, NamedTuple, Sequence, Tuple
 
 import numpy as np
 from gymnasium import spaces
@@ -91,6 +91,21 @@ def _flat_template(layout: ObservationLayout, ex: Executor, owners: List[int],
                            np.full(L.max_deadlines, -1.0, dtype=np.float32)])
 
 
+class _Template(NamedTuple):
+    """What one plan graph's observations share: the flat template, the TIL times, where
+    beliefs, fluents and the clock start in it, the first per-step node column and the node
+    block's shape."""
+
+    graph: object
+    flat: np.ndarray
+    til_times: np.ndarray
+    beliefs_at: int
+    fluents_at: int
+    clock_at: int
+    base: int
+    node_shape: Tuple[int, int]
+
+
 def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
                       owners: List[int], schema_ids: List[int]) -> dict:
     """The observation of the executor's current state; ``mask`` is the action mask (its
@@ -99,12 +114,12 @@ def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
     g = ex.graph
     L = layout
     cached = getattr(ex, "_observation_template", None)
-    if cached is None or cached[0] is not g:
+    if cached is None or cached.graph is not g:
         til_times = np.array([t.time for t in ex.task.tils[:L.max_deadlines]], dtype=np.float64)
         a = L.max_nodes * L.node_features
-        cached = (g, _flat_template(layout, ex, owners, schema_ids), til_times, a,
-                  a + L.max_props, a + L.max_props + L.max_fluents,
-                  8 + len(L.schemas) + L.robots, (L.max_nodes, L.node_features))
+        cached = _Template(g, _flat_template(layout, ex, owners, schema_ids), til_times, a,
+                           a + L.max_props, a + L.max_props + L.max_fluents,
+                           8 + len(L.schemas) + L.robots, (L.max_nodes, L.node_features))
         ex._observation_template = cached
     _, template, til_times, a, b, c, base, shape = cached
     buf = template.copy()

@@ -23,7 +23,6 @@ from .plan import TimeTriggeredPlan
 from .result import PlannerResult, PlanStatus
 
 
-
 def lpg_binary() -> str:
     """Path of an executable LPG-td binary (the wheel installs it without the x bit)."""
     import importlib.util

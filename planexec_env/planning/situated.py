@@ -48,6 +48,7 @@ from ..plans.graph import PlanContext
 from ..task import sexpr
 from ..task.model import Task
 from ..task.writer import number_literal, problem_text
+from .plan import round_time
 
 LOCK_PREFIX = "planexec_lock_"
 GO_FACT = "planexec_go"
@@ -193,12 +194,12 @@ def situated_problem(task: Task, props: int, values: np.ndarray,
         locked_preds.add((pred, positive))
         atom = f"({LOCK_PREFIX}{'' if positive else 'not_'}{pred} {' '.join(args)})"
         init_extra.append(atom)
-        init_extra.append(f"(at {number_literal(round(end - origin, 6))} (not {atom}))")
+        init_extra.append(f"(at {number_literal(round_time(end - origin))} (not {atom}))")
         bit = 1 << p
         context_locks.append((bit if positive else 0, 0 if positive else bit, end - origin))
     if wait_for_executing:
         if last_end > origin:
-            init_extra.append(f"(at {number_literal(round(last_end - origin, 6))} ({GO_FACT}))")
+            init_extra.append(f"(at {number_literal(round_time(last_end - origin))} ({GO_FACT}))")
         else:
             init_extra.append(f"({GO_FACT})")
     constants = _objects_named(task, extra_actions)

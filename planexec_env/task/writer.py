@@ -42,9 +42,10 @@ def problem_text(task: Task, props: int, values: Sequence[float], *,
     objects = "\n    ".join(f"{' '.join(objs)} - {typ}" for typ, objs in by_type.items())
     init = list(task.static_facts)
     init += [task.propositions[i] for i in range(task.num_props) if props >> i & 1]
-    init += [f"(= {f} {number_literal(v)})" for f, v in zip(task.static_fluents, task.static_values)
-             if not np.isnan(v)]
-    init += [f"(= {f} {number_literal(v)})" for f, v in zip(task.fluents, values) if not np.isnan(v)]
+    init += [f"(= {f} {number_literal(v)})"
+             for f, v in zip(task.static_fluents, task.static_values) if not np.isnan(v)]
+    init += [f"(= {f} {number_literal(v)})"
+             for f, v in zip(task.fluents, values) if not np.isnan(v)]
     for t, p, value in tils:
         atom = task.propositions[p]
         init.append(f"(at {number_literal(t)} {atom if value else f'(not {atom})'})")
