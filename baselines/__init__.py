@@ -65,8 +65,9 @@ def spec(name: str) -> BaselineSpec:
 
 
 def make(name: str, env, **kwargs):
-    """A baseline policy bound to ``env`` (the unwrapped DispatchEnv)."""
-    return spec(name).policy(env, **kwargs)
+    """A baseline policy bound to ``env``: a DispatchEnv, or one wrapped (``gym.make``); the
+    policy reads the DispatchEnv itself (its executor, WAIT, REPAIR, action_masks)."""
+    return spec(name).policy(getattr(env, "unwrapped", env), **kwargs)
 
 
 __all__ = ["BASELINES", "BaselineSpec", "MaxProbabilityPolicy", "PlanOrderPolicy",

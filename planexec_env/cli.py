@@ -15,11 +15,80 @@ Bad input is reported in one line on stderr with exit code 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import warnings
-from typing import List, Optional
+from typing import Callable, List, NoReturn, Optional, Sequence, Tuple
 
 from .errors import PlanexecError
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors in one line (no usage text), exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _int_at_least(least: int) -> Callable[[str], int]:
+    expected = "a positive integer" if least == 1 else f"an integer >= {least}"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = least - 1
+        if value < least:
+            raise argparse.ArgumentTypeError(f"must be {expected}, got {text!r}")
+        return value
+    return parse
+
+
+def _finite_float(positive: bool) -> Callable[[str], float]:
+    expected = "a finite number > 0" if positive else "a finite number"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value) or positive and value <= 0:
+            raise argparse.ArgumentTypeError(f"must be {expected}, got {text!r}")
+        return value
+    return parse
+
+
+_positive_int = _int_at_least(1)
+_non_negative_int = _int_at_least(0)
+_positive_float = _finite_float(positive=True)
+_any_float = _finite_float(positive=False)
+
+
+def _names(text: str) -> Tuple[str, ...]:
+    """A comma-separated list with at least one name."""
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"must list at least one name, got {text!r}")
+    return names
+
+
+def _positive_ints(text: str) -> List[int]:
+    try:
+        return [_positive_int(n) for n in _names(text)]
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"must be comma-separated positive integers, "
+                                         f"got {text!r}") from None
+
+
+def _subset_of(choices: Sequence[str]) -> Callable[[str], Tuple[str, ...]]:
+    def parse(text: str) -> Tuple[str, ...]:
+        names = _names(text)
+        unknown = [n for n in names if n not in choices]
+        if unknown:
+            raise argparse.ArgumentTypeError(f"unknown {', '.join(unknown)}; choose from "
+                                             f"{','.join(choices)}")
+        return names
+    return parse
 
 
 def _plan(args) -> int:
@@ -73,22 +142,20 @@ def _suite(args) -> int:
 def _eval(args) -> int:
     from pathlib import Path
 
-    from training.evaluate import EvalConfig, run_sweep
+    from training.evaluate import EvalConfig, check_config, check_workers, run_sweep
     from training.tables import terminal, write_tables
 
-    policies = tuple(p.strip() for p in args.policies.split(",") if p.strip())
+    policies = args.policies
     options = {}
     if args.ro_max_seconds is not None:
         options["ro"] = {"max_seconds": args.ro_max_seconds}
     config = EvalConfig(suite=args.suite, policies=policies,
                         runs=10 if args.full else args.runs, seed=args.seed,
-                        tasks=tuple(args.tasks.split(",")) if args.tasks else None,
+                        tasks=args.tasks,
                         planner=args.planner, plan_time_limit=args.time_limit,
                         stochastic=args.stochastic, policy_options=options)
-    from training.evaluate import check_policy_name
-
-    for name in policies:  # fail before the sweep on an unknown policy
-        check_policy_name(name)
+    check_workers(args.workers, args.backend)
+    check_config(config)  # before the sweep: policies, tasks, stochastic model
     out = Path(args.out)
     results = out / "results.sqlite"
     keys = len(config.keys())
@@ -199,8 +266,12 @@ def _macro_repair(args) -> int:
     from training import macro_experiments as mx
 
     out = Path(args.out)
+    unknown = [d for d in args.domains if d not in mx.DOMAINS]
+    if unknown:
+        raise ValueError(f"--domains: unknown domain(s) {', '.join(unknown)}; choose from "
+                         f"{','.join(sorted(mx.DOMAINS))}")
     cases = []
-    for domain in args.domains.split(","):
+    for domain in args.domains:
         cases += mx.repair_cases(out / "cases", instances=args.instances,
                                  per_instance=args.cases, seed=args.seed, domain=domain)
     rows = mx.run_cases(cases, out / "repair_runs.jsonl", time_limit=args.time_limit,
@@ -237,7 +308,7 @@ def _repair_tree(args) -> int:
     items = {d: tx.instances(d, out / "tasks", seed=args.seed, planner=args.planner)
              for d in tx.DOMAINS}
     text = f"Estimation model: {model.samples} trees, fitted on {model.machine}.\n\n"
-    if "2" in args.tables.split(","):
+    if "2" in args.tables:
         path = out / "table_2.jsonl"
         rows = {r["name"]: r for r in tx.read_rows(path)}
         with path.open("a") as f:
@@ -249,7 +320,7 @@ def _repair_tree(args) -> int:
                         f.flush()
         text += "### Table 2: the first three repairing structures\n\n" + tx.table2(
             [rows[i.name] for d in tx.DOMAINS for i in items[d]])
-    if "3" in args.tables.split(","):
+    if "3" in args.tables:
         mars = {i.name: i for i in items["mars"]}
         cases = []
         for item in mars.values():
@@ -265,7 +336,7 @@ def _repair_tree(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="planexec", description=(
+    parser = _Parser(prog="planexec", description=(
         "Robust execution of PDDL2.1 temporal plans as RL environments."))
     sub = parser.add_subparsers(dest="command", required=True)
     plan = sub.add_parser("plan", help="plan a task and validate the plan")
@@ -274,7 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
     suite = sub.add_parser("suite", help="plan and validate every task of the paper suite")
     for p in (plan, suite):
         p.add_argument("--planner", choices=["kairos", "lpg"], default="kairos")
-        p.add_argument("--time-limit", type=float, default=10.0, metavar="S")
+        p.add_argument("--time-limit", type=_positive_float, default=10.0, metavar="S")
         p.add_argument("--no-cache", action="store_true", help="bypass the plan cache")
     plan.set_defaults(run=_plan)
     suite.set_defaults(run=_suite)
@@ -282,21 +353,24 @@ def build_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("eval", help="run policies on a suite into a results file, then "
                                      "print paper 000's Table 4a")
     ev.add_argument("--suite", default="paper")
-    ev.add_argument("--policies", default="ro,rp", help="comma-separated (default ro,rp)")
-    ev.add_argument("--runs", type=int, default=3, help="runs per task and policy")
+    ev.add_argument("--policies", type=_names, default=("ro", "rp"),
+                    help="comma-separated (default ro,rp)")
+    ev.add_argument("--runs", type=_positive_int, default=3, help="runs per task and policy")
     ev.add_argument("--full", action="store_true", help="the paper's 10 runs per task")
-    ev.add_argument("--tasks", help="comma-separated task names (default: the whole suite)")
-    ev.add_argument("--seed", type=int, default=0)
-    ev.add_argument("--workers", type=int, default=1)
+    ev.add_argument("--tasks", type=_names,
+                    help="comma-separated task names (default: the whole suite)")
+    ev.add_argument("--seed", type=_non_negative_int, default=0)
+    ev.add_argument("--workers", type=_non_negative_int, default=1,
+                    help="worker processes (Ray: 0 for one per CPU of the cluster)")
     ev.add_argument("--backend", choices=["local", "ray"], default="local")
     ev.add_argument("--address", help="Ray cluster address (default: a local Ray)")
     ev.add_argument("--out", default="results/paper", metavar="DIR")
     ev.add_argument("--stochastic", default="default", metavar="TOML",
                     help="the world's stochastic model (default: the domain's stochastic.toml)")
     ev.add_argument("--planner", choices=["kairos", "lpg"], default="kairos")
-    ev.add_argument("--time-limit", type=float, default=10.0, metavar="S",
+    ev.add_argument("--time-limit", type=_positive_float, default=10.0, metavar="S",
                     help="planner time limit for the initial plan and every replan")
-    ev.add_argument("--ro-max-seconds", type=float, default=None, metavar="S",
+    ev.add_argument("--ro-max-seconds", type=_positive_float, default=None, metavar="S",
                     help="cap on one RO decision (default: the policy's, 2 s)")
     ev.add_argument("--no-progress", action="store_true")
     ev.set_defaults(run=_eval)
@@ -304,14 +378,15 @@ def build_parser() -> argparse.ArgumentParser:
     tr = sub.add_parser("train", help="train a learned dispatcher (MaskablePPO)")
     tr.add_argument("--env", default="planexec/Delivery-v0")
     tr.add_argument("--algo", default="maskable-ppo")
-    tr.add_argument("--timesteps", type=int, default=50_000)
-    tr.add_argument("--seed", type=int, default=0)
-    tr.add_argument("--n-envs", type=int, default=1)
+    tr.add_argument("--timesteps", type=_positive_int, default=50_000)
+    tr.add_argument("--seed", type=_non_negative_int, default=0)
+    tr.add_argument("--n-envs", type=_positive_int, default=1)
     tr.add_argument("--multi-agent", action="store_true",
                     help="one parameter-shared policy for every robot (DispatchParallelEnv)")
-    tr.add_argument("--pool-size", type=int, default=48, help="generated training tasks")
-    tr.add_argument("--eval-freq", type=int, default=10_000, metavar="STEPS")
-    tr.add_argument("--reward-time", type=float, default=None, metavar="R",
+    tr.add_argument("--pool-size", type=_positive_int, default=48,
+                    help="generated training tasks")
+    tr.add_argument("--eval-freq", type=_positive_int, default=10_000, metavar="STEPS")
+    tr.add_argument("--reward-time", type=_any_float, default=None, metavar="R",
                     help="reward per simulated time unit, negated (default RewardConfig.time)")
     tr.add_argument("--out", default="runs/maskable_ppo", metavar="DIR")
     tr.add_argument("--no-progress", action="store_true")
@@ -319,25 +394,27 @@ def build_parser() -> argparse.ArgumentParser:
 
     si = sub.add_parser("situated", help="paper 001's Tables 1 and 2: situated replanning (R) "
                                          "vs waiting (B) after a machine failure")
-    si.add_argument("--robots", type=lambda s: [int(x) for x in s.split(",")],
-                    default=[2, 3, 4], help="fleet sizes (default 2,3,4)")
-    si.add_argument("--tables", default="1,2,3", help="which of paper 001's tables (1,2,3)")
-    si.add_argument("--instances", type=int, default=10, help="Tables 1/2: instances")
-    si.add_argument("--problems", type=int, default=14, help="Table 3: problems")
-    si.add_argument("--seed", type=int, default=0)
+    si.add_argument("--robots", type=_positive_ints, default=[2, 3, 4],
+                    help="fleet sizes (default 2,3,4)")
+    si.add_argument("--tables", type=_subset_of(("1", "2", "3")), default=("1", "2", "3"),
+                    help="which of paper 001's tables (1,2,3)")
+    si.add_argument("--instances", type=_positive_int, default=10, help="Tables 1/2: instances")
+    si.add_argument("--problems", type=_positive_int, default=14, help="Table 3: problems")
+    si.add_argument("--seed", type=_non_negative_int, default=0)
     si.add_argument("--planner", choices=["kairos", "lpg"], default="kairos")
-    si.add_argument("--time-limit", type=float, default=30.0, metavar="S",
+    si.add_argument("--time-limit", type=_positive_float, default=30.0, metavar="S",
                     help="seconds per planner call (Table 3 uses LPG-td, see README)")
     si.add_argument("--out", default="results/situated")
     si.set_defaults(run=_situated)
 
     mr = sub.add_parser("macro-repair", help="paper 002's Table 1 and Figure 2: CLMA, SPMA, "
                                              "LPG-ADAPT, replanning on ZenoTravel repair cases")
-    mr.add_argument("--domains", default="zenotravel,driverlog,satellite,rovers,depots")
-    mr.add_argument("--instances", type=int, default=10, help="instances per domain")
-    mr.add_argument("--cases", type=int, default=3, help="perturbations per instance")
-    mr.add_argument("--seed", type=int, default=0)
-    mr.add_argument("--time-limit", type=float, default=30.0, metavar="S")
+    mr.add_argument("--domains", type=_names,
+                    default=("zenotravel", "driverlog", "satellite", "rovers", "depots"))
+    mr.add_argument("--instances", type=_positive_int, default=10, help="instances per domain")
+    mr.add_argument("--cases", type=_positive_int, default=3, help="perturbations per instance")
+    mr.add_argument("--seed", type=_non_negative_int, default=0)
+    mr.add_argument("--time-limit", type=_positive_float, default=30.0, metavar="S")
     mr.add_argument("--out", default="results/macro_repair")
     mr.set_defaults(run=_macro_repair)
 
@@ -347,13 +424,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help="first fit the estimation model on this machine (training trees)")
     rt.add_argument("--ship", action="store_true",
                     help="with --fit: also overwrite the model shipped with the package")
-    rt.add_argument("--tables", default="2,3", help="2 (trees) and/or 3 (repairs, Tables 3-4)")
-    rt.add_argument("--latency", type=float, default=1.0, metavar="S",
+    rt.add_argument("--tables", type=_subset_of(("2", "3")), default=("2", "3"),
+                    help="2 (trees) and/or 3 (repairs, Tables 3-4)")
+    rt.add_argument("--latency", type=_positive_float, default=1.0, metavar="S",
                     help="the agent's latency: the first tree's time limit (paper: 1 s)")
     rt.add_argument("--planner", choices=["lama", "lpg"], default="lama",
                     help="the planning service that makes the plans")
-    rt.add_argument("--seed", type=int, default=0)
-    rt.add_argument("--time-limit", type=float, default=30.0, metavar="S",
+    rt.add_argument("--seed", type=_non_negative_int, default=0)
+    rt.add_argument("--time-limit", type=_positive_float, default=30.0, metavar="S",
                     help="seconds per LPG-ADAPT / LAMA call")
     rt.add_argument("--out", default="results/repair_tree")
     rt.set_defaults(run=_repair_tree)

@@ -53,6 +53,14 @@ def test_shipped_models_load_with_a_sensing_model_that_matches_their_events(file
     ("[[sensing]]\nfact = \"(machine_on ?m)\"\nwhen = \"(robot_at ?r ?m)\"\nprior = 2",
      "sensing[0].prior"),
     ("[weather]\nrain = 1", "top level"),
+    ("[defaults]\nfailure_probability = nan", "defaults.failure_probability"),
+    ("[defaults]\nduration = { kind = \"uniform\", low = 0.9 }", "defaults.duration.high"),
+    ("[defaults]\nduration = { kind = \"uniform\", low = 0.9, high = inf }",
+     "defaults.duration.high"),
+    ("[[events]]\nliteral = \"(machine_on ?m)\"\nrate = inf", "events[0].rate"),
+    ("[[sensing]]\nfact = \"(machine_on ?m)\"\nwhen = \"(robot_at ?r ?m)\"\nhalf_life = nan",
+     "sensing[0].half_life"),
+    ("events = 3", "events"),
 ])
 def test_bad_fields_are_named(tmp_path, text, field):
     with pytest.raises(StochasticModelError) as e:

@@ -8,6 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE, SUITE_DIR
+from planexec_env.errors import PDDLError
 from planexec_env.task import compile_files, load_task
 from planexec_env.task.expressions import evaluate
 
@@ -101,7 +102,7 @@ def test_pickle_round_trip_and_stable_hash(example_task, tmp_path):
 
 def test_disk_cache_compiles_once(tmp_path, monkeypatch):
     first = load_task(DOMAIN_FILE, RUNNING_EXAMPLE, cache=tmp_path)
-    assert len(list((tmp_path / "tasks").glob("*.pkl"))) == 1
+    assert len(list((tmp_path / "tasks").glob("*.json"))) == 1
 
     def no_compile(*a, **k):
         raise AssertionError("compiled again despite the cache")
@@ -170,6 +171,28 @@ def test_instantaneous_actions_negative_goals_and_assign(tmp_path):
     values = task.init_values.copy()
     values[task.fluent_index["(uses a)"]] = 2  # not below the limit
     assert not on.start.applicable(task.init_bits(), values)
+
+
+@pytest.mark.parametrize("use_cache", [True, False])
+def test_problem_naming_another_domain_is_rejected(tmp_path, use_cache):
+    problem = tmp_path / "p.pddl"
+    problem.write_text(RUNNING_EXAMPLE.read_text().replace(
+        "(:domain robot_delivery)", "; (:domain robot_delivery) in a comment does not count\n"
+        "  (:domain  Warehouse )"))
+    with pytest.raises(PDDLError, match="problem declares domain 'Warehouse' but the domain "
+                                        "file defines 'robot_delivery'") as info:
+        load_task(DOMAIN_FILE, problem, cache=tmp_path, use_cache=use_cache)
+    assert info.value.file == str(problem)
+    assert info.value.line == 6  # the (:domain ...) clause, after the comment line
+    assert not (tmp_path / "tasks").exists()
+
+
+def test_domain_names_compare_case_insensitively(tmp_path):
+    problem = tmp_path / "p.pddl"
+    problem.write_text(RUNNING_EXAMPLE.read_text().replace("(:domain robot_delivery)",
+                                                           "(:DOMAIN Robot_Delivery)"))
+    task = load_task(DOMAIN_FILE, problem, cache=tmp_path)
+    assert task.domain_name == "robot_delivery"
 
 
 @given(st.floats(allow_nan=False, allow_infinity=False, min_value=-1e12, max_value=1e12))

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import platform
 import sys
 import time
@@ -346,6 +347,82 @@ def _ray(config: EvalConfig, keys: Sequence[EpisodeKey], workers: int,
 
 # --- the sweep ------------------------------------------------------------------------------
 
+def check_config(config: EvalConfig) -> None:
+    """Raises ValueError naming the first bad setting of ``config``: no or unknown
+    policies, an unknown suite or task, non-positive limits, an unknown planner, or a
+    stochastic model that does not load or validate for the suite's domain."""
+    _check_policies(config.policies)
+    _check_positive("runs", config.runs, integer=True)
+    _check_positive("max_steps", config.max_steps, integer=True)
+    _check_positive("plan_time_limit", config.plan_time_limit)
+    _check_positive("time_limit", config.time_limit)
+    if isinstance(config.seed, bool) or not isinstance(config.seed, int):
+        raise ValueError(f"seed: must be an integer, got {config.seed!r}")
+    _check_planner(config.planner)
+    config.entries()  # an unknown suite or task raises
+    check_stochastic(config.stochastic)
+
+
+def check_workers(workers: int, backend: str) -> None:
+    """Workers >= 1 (0 with Ray: one per CPU of the cluster) on a known backend."""
+    if backend not in ("local", "ray"):
+        raise ValueError(f"unknown backend {backend!r}; choose local or ray")
+    least = 0 if backend == "ray" else 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < least:
+        raise ValueError(f"workers: must be an integer >= {least} with the {backend} "
+                         f"backend, got {workers!r}")
+
+
+def check_stochastic(stochastic) -> None:
+    """Loads and validates an EvalConfig's ``stochastic`` for the Robot Delivery domain's
+    action schemas and predicates; ValueError naming the file and the field."""
+    from planexec_env.domains.delivery import DOMAIN_FILE, resolve_stochastic
+    from planexec_env.errors import StochasticModelError
+    from planexec_env.sim import StochasticModel
+
+    schemas, predicates = domain_names(DOMAIN_FILE)
+    try:
+        StochasticModel.resolve(resolve_stochastic(stochastic), schemas, predicates)
+    except StochasticModelError as e:
+        raise ValueError(str(e)) from None
+
+
+def domain_names(domain_file: Union[str, Path]) -> Tuple[List[str], List[str]]:
+    """The action schema and predicate names a PDDL domain declares."""
+    from planexec_env.task import sexpr
+
+    domain = sexpr.parse(Path(domain_file).read_text(), str(domain_file))
+    schemas = sorted(action[1] for action in sexpr.actions(domain))
+    declared = sexpr.section(domain, ":predicates")[1:]
+    return schemas, sorted(p[0] for p in declared if isinstance(p, list) and p)
+
+
+def _check_policies(policies: Sequence[str]) -> None:
+    if not policies:
+        raise ValueError("policies: give at least one policy")
+    repeated = sorted({p for p in policies if list(policies).count(p) > 1})
+    if repeated:
+        raise ValueError(f"policies: {', '.join(repeated)} listed more than once")
+    for name in policies:
+        check_policy_name(name)
+
+
+def _check_positive(name: str, value, integer: bool = False) -> None:
+    kinds = (int,) if integer else (int, float)
+    if (isinstance(value, bool) or not isinstance(value, kinds) or not value > 0
+            or not math.isfinite(value)):
+        kind = "a positive integer" if integer else "a finite number > 0"
+        raise ValueError(f"{name}: must be {kind}, got {value!r}")
+
+
+def _check_planner(planner: str) -> None:
+    from planexec_env.planning import PLANNERS
+
+    if planner not in PLANNERS:
+        raise ValueError(f"planner: unknown planner {planner!r}; choose one of "
+                         f"{', '.join(sorted(PLANNERS))}")
+
+
 @dataclass
 class SweepSummary:
     config_hash: str
@@ -360,9 +437,11 @@ def run_sweep(config: EvalConfig, results: Union[str, Path], *, workers: int = 1
               backend: str = "local", address: Optional[str] = None, progress: bool = True,
               on_row: Optional[Callable[[Dict[str, object]], None]] = None) -> SweepSummary:
     """Run every episode of ``config`` that ``results`` has no row for, storing each as it
-    ends. Returns what was done; episodes that raised are listed in ``errors``."""
-    if backend not in ("local", "ray"):
-        raise ValueError(f"unknown backend {backend!r}; choose local or ray")
+    ends. Returns what was done; episodes that raised are listed in ``errors``. A bad
+    configuration (:func:`check_config`) or worker count raises ValueError before any
+    episode runs."""
+    check_workers(workers, backend)
+    check_config(config)
     began = time.perf_counter()
     digest = config.config_hash()
     keys = config.keys()

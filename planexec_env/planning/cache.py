@@ -1,14 +1,18 @@
 """A plan cache keyed by (task content hash, planner, settings), in memory and on disk.
 
 Only definitive outcomes are stored (SOLVED, UNSOLVABLE): a timeout depends on the machine and
-on the time limit, so it is retried.
+on the time limit, so it is retried. Entries are JSON data read by
+:meth:`PlannerResult.from_json`, never code; a malformed one is ignored with a warning (the
+planner runs again and the entry is rewritten).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
+import warnings
 from pathlib import Path
 from typing import Dict, Optional
 
@@ -35,11 +39,9 @@ class PlanCache:
         if self.folder is None:
             return None
         path = self.folder / f"{key}.json"
-        try:
-            result = PlannerResult.from_json(json.loads(path.read_text()), cached=True)
-        except (OSError, ValueError, KeyError, TypeError):
-            return None
-        self._memory[key] = result
+        result = _read_entry(path)
+        if result is not None:
+            self._memory[key] = result
         return result
 
     def put(self, key: str, result: PlannerResult) -> None:
@@ -55,6 +57,32 @@ class PlanCache:
         tmp = path.with_suffix(f".tmp{os.getpid()}")
         tmp.write_text(json.dumps(result.to_json()))
         os.replace(tmp, path)
+
+
+def _read_entry(path: Path) -> Optional[PlannerResult]:
+    """The result stored in ``path``; None when there is none, or (with a warning naming the
+    file) when it is not a well-formed entry."""
+    try:
+        result = PlannerResult.from_json(json.loads(path.read_text()), cached=True)
+        _check_entry(result)
+        return result
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError) as e:
+        warnings.warn(f"ignoring the plan cache entry {path}: {type(e).__name__}: {e}",
+                      stacklevel=3)
+        return None
+
+
+def _check_entry(result: PlannerResult) -> None:
+    """Raises ValueError unless ``result`` is a cacheable outcome with a well-typed plan."""
+    if result.status not in _CACHEABLE or (result.plan is None) == result.solved:
+        raise ValueError(f"a {result.status.value} entry with plan {result.plan!r:.40}")
+    for step in result.plan or ():
+        numbers = (step.start,) if step.duration is None else (step.start, step.duration)
+        if not isinstance(step.action, str) or not all(isinstance(a, str) for a in step.args) \
+                or not all(type(x) in (int, float) and math.isfinite(x) for x in numbers):
+            raise ValueError(f"a malformed plan step {step!r:.60}")
 
 
 _DEFAULT: Optional[PlanCache] = None

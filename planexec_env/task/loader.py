@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import pickle
 import re
 import warnings
 from pathlib import Path
@@ -12,8 +11,10 @@ from typing import Iterable, Optional, Tuple, Union
 
 from ..errors import PDDLError, PDDLSyntaxError, PDDLUnknownSymbolError, PDDLUnsupportedError
 from .model import Task
+from .store import FORMAT_VERSION, TaskDecodeError, read_task, write_task
 
 #: Bump when the compiled format changes: cached tasks of another version are recompiled.
+#: (The cache key also holds the file format's :data:`~.store.FORMAT_VERSION`.)
 COMPILER_VERSION = "2"
 
 SUPPORTED_REQUIREMENTS = frozenset({
@@ -105,6 +106,29 @@ def _translate(error: Exception, file: str) -> PDDLError:
     return PDDLError(text, file, line)
 
 
+def _blank_comments(text: str) -> str:
+    """``text`` with each ``;`` comment replaced by spaces: same offsets, same lines."""
+    return re.sub(r";[^\n]*", lambda m: " " * len(m.group(0)), text)
+
+
+_DOMAIN_DEFINITION = re.compile(r"\(\s*define\s*\(\s*domain\s+([^\s()]+)\s*\)", re.IGNORECASE)
+_DOMAIN_CLAUSE = re.compile(r"\(\s*:domain\s+([^\s()]+)\s*\)", re.IGNORECASE)
+
+
+def check_domain_name(domain_text: str, problem_text: str, problem_file: str) -> None:
+    """Rejects a problem whose ``(:domain NAME)`` is not the domain file's name (names are
+    case-insensitive), naming the clause's line; does nothing when either name is missing
+    (the parser reports that)."""
+    defined = _DOMAIN_DEFINITION.search(_blank_comments(domain_text))
+    declared = _DOMAIN_CLAUSE.search(_blank_comments(problem_text))
+    if not defined or not declared:
+        return
+    if declared.group(1).lower() != defined.group(1).lower():
+        line = problem_text.count("\n", 0, declared.start()) + 1
+        raise PDDLError(f"problem declares domain '{declared.group(1)}' but the domain file "
+                        f"defines '{defined.group(1)}'", problem_file, line)
+
+
 def parse_up_problem(domain_file: PathLike, problem_file: PathLike):
     """Parses the two files with unified-planning's PDDLReader; PDDLError on bad input."""
     domain_file, problem_file = str(domain_file), str(problem_file)
@@ -112,6 +136,7 @@ def parse_up_problem(domain_file: PathLike, problem_file: PathLike):
     for text, file in ((domain_text, domain_file), (problem_text, problem_file)):
         _check_balanced(text, file)
     check_requirements(domain_text, domain_file)
+    check_domain_name(domain_text, problem_text, problem_file)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         from unified_planning.io import PDDLReader
@@ -139,10 +164,23 @@ def compile_files(domain_file: PathLike, problem_file: PathLike,
 
 def _cache_key(domain_text: str, problem_text: str, dynamic: Tuple[str, ...]) -> str:
     h = hashlib.sha256()
-    for part in (COMPILER_VERSION, domain_text, problem_text, ",".join(dynamic)):
+    for part in (COMPILER_VERSION, f"json{FORMAT_VERSION}", domain_text, problem_text,
+                 ",".join(dynamic)):
         h.update(part.encode())
         h.update(b"\0")
     return h.hexdigest()
+
+
+def _read_cached(path: Path) -> Optional[Task]:
+    """The task cached in ``path``; None, with a warning naming the file, when it does not
+    decode (corrupt, of another version, planted): the caller recompiles and overwrites it."""
+    try:
+        return read_task(path)
+    except FileNotFoundError:
+        return None
+    except (OSError, TaskDecodeError) as e:
+        warnings.warn(f"ignoring the cached task {path}: {e}; recompiling", stacklevel=3)
+        return None
 
 
 def load_task(domain_file: PathLike, problem_file: PathLike, *, dynamic: Iterable[str] = (),
@@ -150,27 +188,21 @@ def load_task(domain_file: PathLike, problem_file: PathLike, *, dynamic: Iterabl
     """The compiled Task of a domain and problem file, compiled once and cached on disk.
 
     The cache key is the content of both files (not their paths or times), the ``dynamic``
-    predicates and :data:`COMPILER_VERSION`. A corrupt or unreadable cache entry is
-    recompiled.
+    predicates, :data:`COMPILER_VERSION` and the file format's version. Cache files are JSON
+    data (:mod:`.store`), never code; one that does not decode is recompiled, with a warning.
     """
     dynamic = tuple(sorted(d.lower() for d in dynamic))
     if not use_cache:
         return compile_files(domain_file, problem_file, dynamic)
     domain_text, problem_text = _read(domain_file), _read(problem_file)
+    check_domain_name(domain_text, problem_text, str(problem_file))
     folder = (cache or cache_dir()) / "tasks"
-    path = folder / (_cache_key(domain_text, problem_text, dynamic) + ".pkl")
-    if path.exists():
-        try:
-            with open(path, "rb") as f:
-                task = pickle.load(f)
-            object.__setattr__(task, "source", (str(domain_file), str(problem_file)))
-            return task
-        except Exception:
-            pass  # recompiled below
+    path = folder / (_cache_key(domain_text, problem_text, dynamic) + ".json")
+    task = _read_cached(path)
+    if task is not None:
+        object.__setattr__(task, "source", (str(domain_file), str(problem_file)))
+        return task
     task = compile_files(domain_file, problem_file, dynamic)
     folder.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(f".tmp{os.getpid()}")
-    with open(tmp, "wb") as f:
-        pickle.dump(task, f, protocol=pickle.HIGHEST_PROTOCOL)
-    os.replace(tmp, path)
+    write_task(path, task)
     return task
