@@ -19,20 +19,31 @@ from typing import Optional
 
 import numpy as np
 
+from planexec_env.planning.plan import TIME_TOLERANCE
 from planexec_env.plans import best_order
 from planexec_env.plans.graph import END
 
-TOLERANCE = 1e-6
+TOLERANCE = TIME_TOLERANCE
 
 
 class MaxProbabilityPolicy:
-    """RO. Args: ``max_seconds`` caps one decision (then it falls back to the plan order);
-    ``threshold``: VALIDNODES' threshold."""
+    """RO.
+
+    Args:
+        env: the DispatchEnv (a wrapped env is unwrapped by ``baselines.make``).
+        max_expansions: caps one decision's search by the number of search nodes expanded
+            (then it falls back to the plan order: deterministic, counted in ``capped``).
+        max_seconds: a wall-clock safety net only; a decision that ends on it falls back
+            too and is marked in the episode's ``info["clock_limited"]`` (not reproducible).
+        threshold: VALIDNODES' threshold.
+    """
 
     name = "ro"
 
-    def __init__(self, env, max_seconds: Optional[float] = 2.0, threshold: float = 0.0):
+    def __init__(self, env, max_expansions: Optional[int] = 20000,
+                 max_seconds: Optional[float] = 60.0, threshold: float = 0.0):
         self.env = env
+        self.max_expansions = max_expansions
         self.max_seconds = max_seconds
         self.threshold = threshold
         self.decisions = 0
@@ -53,10 +64,13 @@ class MaxProbabilityPolicy:
         # skip=False: DispatchEnv's mask lets a node start only after its predecessors, so
         # orders that skip a pending predecessor could not be followed
         best = best_order(ex.order_problem, ex.order_state(), threshold=self.threshold,
-                          max_seconds=self.max_seconds, skip=False, tie_rank=ex.tie_rank())
+                          max_expansions=self.max_expansions, max_seconds=self.max_seconds,
+                          skip=False, tie_rank=ex.tie_rank())
         if best.order is None:
             if not best.complete:
                 self.capped += 1
+                if self.max_expansions is None or best.expanded < self.max_expansions:
+                    ex.metrics.clock_limited += 1  # the safety net, not the effort bound
                 return PlanOrderPolicy.next_plan_action(env, ex)
             return env.REPAIR
         first = best.first

@@ -345,7 +345,8 @@ def build_parser() -> argparse.ArgumentParser:
     suite = sub.add_parser("suite", help="plan and validate every task of the paper suite")
     for p in (plan, suite):
         p.add_argument("--planner", choices=["kairos", "lpg"], default="kairos")
-        p.add_argument("--time-limit", type=_positive_float, default=10.0, metavar="S")
+        p.add_argument("--time-limit", type=_positive_float, default=30.0, metavar="S",
+                       help="wall-clock safety net (answers are bounded by search effort)")
         p.add_argument("--no-cache", action="store_true", help="bypass the plan cache")
     plan.set_defaults(run=_plan)
     suite.set_defaults(run=_suite)
@@ -368,10 +369,13 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--stochastic", default="default", metavar="TOML",
                     help="the world's stochastic model (default: the domain's stochastic.toml)")
     ev.add_argument("--planner", choices=["kairos", "lpg"], default="kairos")
-    ev.add_argument("--time-limit", type=_positive_float, default=10.0, metavar="S",
-                    help="planner time limit for the initial plan and every replan")
+    ev.add_argument("--time-limit", type=_positive_float, default=30.0, metavar="S",
+                    help="the planners' wall-clock safety net for the initial plan and every "
+                         "replan (their answers are bounded by search effort; a call that "
+                         "reaches it is counted in the clock_limited column)")
     ev.add_argument("--ro-max-seconds", type=_positive_float, default=None, metavar="S",
-                    help="cap on one RO decision (default: the policy's, 2 s)")
+                    help="RO's wall-clock safety net per decision (default: the policy's, 60 "
+                         "s; its search is bounded by expansions)")
     ev.add_argument("--no-progress", action="store_true")
     ev.set_defaults(run=_eval)
 

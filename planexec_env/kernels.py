@@ -37,10 +37,12 @@ def _bit(bitset_bytes, i):
 
 
 @njit(cache=True)
-def _all_done(status, ptr, idx, i):
-    """Whether every node in row ``i`` of a CSR adjacency has status done (2)."""
+def _all_happened(status, ptr, idx, i):
+    """Whether every node in row ``i`` of a CSR adjacency has happened: it is not pending (a
+    start node is executing or done, an end or instant node done). A start that happened
+    supports its successors while its action still runs (required concurrency)."""
     for k in range(ptr[i], ptr[i + 1]):
-        if status[idx[k]] != 2:
+        if status[idx[k]] == 0:
             return False
     return True
 
@@ -94,14 +96,14 @@ def plan_vectors(status, tables, padded, values, num_const, d_pop, d_plan, q, fl
                  pop_consistent, plan_consistent, now, threshold, tol):
     """Fills, per node: ``q`` (joint belief of its conditions, 0 where a numeric condition
     is false or ``general_false`` is set) and the rows of ``flags`` (:data:`FLAG_ROWS`):
-    ``due``/``due_plan`` (pending start/instant whose adaptable-POP / plan predecessors are
-    done), ``mask`` (due, temporally startable now, ``q > threshold``; not yet the
+    ``due``/``due_plan`` (pending start/instant whose adaptable-POP / plan predecessors have
+    happened: an executing action's start counts), ``mask`` (due, temporally startable now, ``q > threshold``; not yet the
     running-action exclusions) and ``false_due`` (due in the plan, its time come,
     ``q <= threshold``: trigger 2). ``tables`` is :func:`plan_tables`.
 
     Returns ``(next_start, late, any_false)``: the earliest future start of a due node
     (relative time, inf if none), whether a pending node's latest start has passed, and
-    whether ``false_due`` has a node. Status codes: 0 pending, 2 done.
+    whether ``false_due`` has a node. Status codes: 0 pending, 1 executing, 2 done.
     """
     n = status.shape[0]
     startlike = _part(tables, 0)
@@ -131,8 +133,8 @@ def plan_vectors(status, tables, padded, values, num_const, d_pop, d_plan, q, fl
             q[i] = 0.0
         pending = status[i] == 0
         candidate = pending and startlike[i] != 0
-        due[i] = candidate and _all_done(status, pop_ptr, pop_idx, i)
-        due_plan[i] = candidate and _all_done(status, plan_ptr, plan_idx, i)
+        due[i] = candidate and _all_happened(status, pop_ptr, pop_idx, i)
+        due_plan[i] = candidate and _all_happened(status, plan_ptr, plan_idx, i)
         earliest = -d_pop[i, 0]
         mask[i] = due[i] and earliest <= now + tol and now <= d_pop[0, i] + tol \
             and q[i] > threshold

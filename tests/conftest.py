@@ -3,8 +3,10 @@ import tempfile
 
 import pytest
 
-# One private cache per test session: tests never read a developer's cache, and never write it.
-os.environ.setdefault("PLANEXEC_CACHE_DIR", tempfile.mkdtemp(prefix="planexec-test-cache-"))
+# One private, empty cache per test session, whatever the caller's environment says: tests
+# never read a developer's (or an earlier session's) cache, so a warm cache cannot hide what a
+# fresh clone meets, and they never write it.
+os.environ["PLANEXEC_CACHE_DIR"] = tempfile.mkdtemp(prefix="planexec-test-cache-")
 
 from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE  # noqa: E402
 

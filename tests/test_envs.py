@@ -16,9 +16,10 @@ from planexec_env.sim.model import ActionModel, DurationModel, EventModel, parse
 
 @pytest.fixture(scope="module")
 def delivery_env():
-    # a generous planner limit: Kairos' portfolio splits the limit into time slices, so under
-    # a loaded CPU a tight one can change a repair's outcome and break same-seed equality
-    env = gym.make("planexec/Delivery-v0", plan_time_limit=60.0)
+    # the planners' answers are bounded by search effort; the limit is only the safety net
+    # for a repair whose search plateaus (random actions reach odd states), which then fails
+    # the same way in both rollouts
+    env = gym.make("planexec/Delivery-v0", plan_time_limit=15.0)
     yield env
     env.close()
 
@@ -195,7 +196,8 @@ def rollout(env, seed, steps=60):
     trace = [info["clock"]]
     for _ in range(steps):
         m = env.action_masks()
-        assert m.any() and m[env.WAIT] == 1
+        # WAIT is offered exactly when there is something to wait for
+        assert m.any() and m[env.WAIT] == (env.executor.next_decision_time() < float("inf"))
         for value in obs.values():
             assert np.isfinite(value).all()
             assert value.dtype == np.float32
@@ -271,7 +273,8 @@ def test_repair_when_needed_masks_repair_until_a_trigger():
     obs, info = env.reset(seed=0)
     assert "symbolic" not in info
     mask = env.action_masks()
-    assert mask[env.REPAIR] == 0 and mask[env.WAIT] == 1 and mask[:env.WAIT].any()
+    # at t=0 nothing runs and nothing is ahead: WAIT would only end the episode, so it is out
+    assert mask[env.REPAIR] == 0 and mask[env.WAIT] == 0 and mask[:env.WAIT].any()
     obs, reward, _, _, info = env.step(env.REPAIR)  # not allowed: a penalised no-op
     assert info["invalid_action"] and info["replans"] == 0 and reward < 0
     node = int(np.flatnonzero(env.action_masks()[:env.WAIT])[0])
@@ -283,3 +286,17 @@ def test_repair_when_needed_masks_repair_until_a_trigger():
     assert env.action_masks()[env.REPAIR] == 0
     with pytest.raises(ValueError, match="repair_when"):
         make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), repair_when="sometimes")
+
+
+def test_wait_is_masked_when_it_could_only_end_the_episode():
+    """At t=0 with nothing executing and no event or start time ahead, WAIT is not offered
+    (it would end a solvable episode as a dead end); once an action runs, it is."""
+    env = make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), stochastic=None)
+    env.reset(seed=0)
+    mask = env.action_masks()
+    assert mask[env.WAIT] == 0 and mask[:env.WAIT].any()
+    assert env.executor.next_decision_time() == float("inf")
+    _, _, terminated, _, info = env.step(env.WAIT)  # masked: a penalised no-op, not the end
+    assert info["invalid_action"] and not terminated
+    env.step(int(np.flatnonzero(env.action_masks()[:env.WAIT])[0]))
+    assert env.executor.world.running and env.action_masks()[env.WAIT] == 1

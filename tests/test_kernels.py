@@ -89,9 +89,10 @@ def _plan_vectors_oracle(status, startlike, pop_preds, plan_preds, rho, pos, neg
                 "==": v == const}[op]:
             q[node] = 0.0
     pending = status == 0
-    due = np.array([pending[i] and startlike[i] and all(status[p] == 2 for p in pop_preds[i])
+    # a predecessor has happened once it is not pending: an executing action's start counts
+    due = np.array([pending[i] and startlike[i] and all(status[p] != 0 for p in pop_preds[i])
                     for i in range(n)])
-    due_plan = np.array([pending[i] and startlike[i] and all(status[p] == 2
+    due_plan = np.array([pending[i] and startlike[i] and all(status[p] != 0
                                                              for p in plan_preds[i])
                          for i in range(n)])
     earliest, latest = -d_pop[:, 0], d_pop[0, :]

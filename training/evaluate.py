@@ -49,7 +49,7 @@ class EvalConfig:
     tasks: Optional[Tuple[str, ...]] = None
     stochastic: str = "default"
     planner: str = "kairos"
-    plan_time_limit: float = 10.0
+    plan_time_limit: float = 30.0  # the planners' wall-clock safety net (see DispatchEnv)
     max_steps: int = 2000
     time_limit: float = 5000.0
     policy_options: Dict[str, Dict[str, object]] = field(default_factory=dict)
@@ -182,6 +182,7 @@ class Episode:
     info: dict
     truncated: bool
     invalid: int  # steps (agent steps, in a parallel env) whose action the mask did not allow
+    planner_seconds: float = 0.0  # the repairer's wall-clock time (env.timings())
 
 
 def play_episode(policy, env, task: str, seed: int) -> Episode:
@@ -200,7 +201,8 @@ def play_episode(policy, env, task: str, seed: int) -> Episode:
             info = next(iter(infos.values()))
             invalid += sum(bool(i.get("invalid_action")) for i in infos.values())
             steps += 1
-        return Episode(steps, thinking, info, bool(truncs and all(truncs.values())), invalid)
+        return Episode(steps, thinking, info, bool(truncs and all(truncs.values())), invalid,
+                       env.unwrapped.timings()["repair_time"])
     obs, info = env.reset(seed=seed, options={"task": task})
     while True:
         t0 = time.perf_counter()
@@ -210,7 +212,8 @@ def play_episode(policy, env, task: str, seed: int) -> Episode:
         invalid += bool(info["invalid_action"])
         steps += 1
         if terminated or truncated:
-            return Episode(steps, thinking, info, truncated, invalid)
+            return Episode(steps, thinking, info, truncated, invalid,
+                           env.unwrapped.timings()["repair_time"])
 
 
 class EpisodeRunner:
@@ -281,7 +284,8 @@ class EpisodeRunner:
                 "failures": int(info["failures"]), "gat": info["gat"], "steps": episode.steps,
                 "failure_reason": info["failure_reason"] or ("" if info["success"] else
                                                              "truncated" if truncated else ""),
-                "planner_time": float(info["repair_time"]),
+                "clock_limited": int(info["clock_limited"]),
+                "planner_time": float(episode.planner_seconds),
                 "policy_time": episode.policy_seconds,
                 "wall_time": time.perf_counter() - began, "versions": self._versions,
                 "finished_at": datetime.now(timezone.utc).isoformat(timespec="seconds")}

@@ -27,6 +27,7 @@ COLUMNS: Tuple[Tuple[str, str], ...] = (
     ("gat", "REAL"),
     ("steps", "INTEGER NOT NULL"),
     ("failure_reason", "TEXT"),
+    ("clock_limited", "INTEGER"),  # calls that ended on a wall-clock safety net (0: reproducible)
     ("planner_time", "REAL"),     # the repairer's compute time over the episode, seconds
     ("policy_time", "REAL"),      # the policy's decision time over the episode, seconds
     ("wall_time", "REAL"),
@@ -54,6 +55,10 @@ class ResultsStore:
                          f"PRIMARY KEY ({', '.join(KEY)}))")
         self._db.execute("CREATE TABLE IF NOT EXISTS configs (config_hash TEXT PRIMARY KEY, "
                          "config TEXT NOT NULL)")
+        present = {r[1] for r in self._db.execute("PRAGMA table_info(episodes)")}
+        for name, kind in COLUMNS:  # a results file of older code: its rows get NULL there
+            if name not in present:
+                self._db.execute(f"ALTER TABLE episodes ADD COLUMN {name} {kind}")
         self._db.commit()
 
     def __enter__(self) -> "ResultsStore":

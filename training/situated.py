@@ -139,7 +139,7 @@ def run_case(case: FaultCase, method: str, planner: str = "kairos",
     solved = bool(info["success"]) and injected
     return {**asdict(case), "method": method, "solved": solved,
             "gat": round(info["gat"] - case.fail_time, 3) if solved else None,
-            "replans": info["replans"], "planner_time": round(info["repair_time"], 3),
+            "replans": info["replans"], "planner_time": round(env.unwrapped.timings()["repair_time"], 3),
             "failure_reason": "" if solved else (info["failure_reason"] or
                                                  "goal reached before the failure"),
             "wall_time": round(time.perf_counter() - t0, 3)}
@@ -305,7 +305,7 @@ def run_battery_case(case: BatteryCase, method: str, planner=None,
     return {"name": case.name, "method": method, "solved": solved,
             "gat": round(info["gat"] - trigger, 3) if solved else None,
             "trigger": trigger, "bailouts": interrupts, "replans": info["replans"],
-            "planner_time": round(info["repair_time"], 3),
+            "planner_time": round(env.unwrapped.timings()["repair_time"], 3),
             "failure_reason": "" if solved else info["failure_reason"],
             "wall_time": round(time.perf_counter() - t0, 3)}
 

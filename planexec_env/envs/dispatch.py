@@ -88,7 +88,11 @@ class DispatchEnv(gym.Env):
     finish and replan). :meth:`action_masks` (np.int8) marks the nodes of the adaptable POP
     that may start now: pending, their interference and duration predecessors done,
     temporally consistent if started now, their conditions' joint belief above ``threshold``,
-    and their action not already executing. WAIT is always valid; REPAIR too, unless
+    and their action not already executing, and not mutex with a happening of this very
+    instant (PDDL2.1 needs mutex happenings ``epsilon`` apart: such a node becomes startable
+    ``epsilon`` later). WAIT is valid unless there is nothing to wait for: nothing
+    executing and no event, deadline or start time ahead (WAIT would only end the episode);
+    REPAIR is valid unless
     ``repair_when="needed"`` (for learning: the planner is called far less often), which
     allows it only when a replanning trigger was raised since the last dispatch, or when
     nothing can be dispatched and nothing is executing. An invalid
@@ -124,14 +128,20 @@ class DispatchEnv(gym.Env):
     task and the executor, for scripted policies), ``triggers`` (replanning triggers raised
     since the plan was installed), ``invalid_action``,
     ``replans``, ``actions_executed``, ``failures``, ``success``, ``gat`` (goal achievement
-    time), ``failure_reason``, ``repair_time``, ``replan_causes`` (replans by the trigger raised
+    time), ``failure_reason``, ``replan_causes`` (replans by the trigger raised
     since the last dispatch: ``action_failed``, ``temporal_violation``, ``precondition_false``,
-    ``no_trigger``), ``task``.
+    ``no_trigger``), ``clock_limited`` (calls that ended on a wall-clock safety net: planner
+    calls, dispatcher decisions; while it is 0 the episode is a function of the code, task,
+    model, seed and settings alone), ``clock``, ``task``. Every entry is deterministic, so seed
+    tests may compare whole infos: wall-clock timings are not in ``info`` but in
+    :meth:`timings`.
 
     ## Arguments
     tasks: ``[(name, domain_file, problem_file)]`` to draw from; generator: ``seed -> (name,
     domain_file, problem_file)`` instead; stochastic: the TOML model (None: deterministic);
-    planner, plan_time_limit: the initial planner; repairer: what REPAIR calls (default:
+    planner, plan_time_limit: the initial planner and its wall-clock safety net in seconds
+    (the planners' answers are bounded by search effort; a call that reaches this limit is
+    counted in ``info["clock_limited"]``); repairer: what REPAIR calls (default:
     replan with the same planner); max_nodes, max_props, max_fluents, max_deadlines, robots,
     schemas: observation sizes and the schema one-hot's order (default: from the tasks; pass
     another env's ``layout_kwargs()`` so that one policy serves both); threshold: the mask's belief threshold;
@@ -150,7 +160,7 @@ class DispatchEnv(gym.Env):
     def __init__(self, tasks: Optional[Sequence[TaskSource]] = None, *,
                  generator: Optional[Callable[[int], TaskSource]] = None,
                  stochastic: Optional[Union[str, Path, StochasticModel]] = None,
-                 planner: str = "kairos", plan_time_limit: float = 10.0, repairer=None,
+                 planner: str = "kairos", plan_time_limit: float = 30.0, repairer=None,
                  max_nodes: Optional[int] = None, max_props: Optional[int] = None,
                  max_fluents: Optional[int] = None, max_deadlines: Optional[int] = None,
                  robots: Optional[int] = None, schemas: Optional[Sequence[str]] = None,
@@ -180,7 +190,16 @@ class DispatchEnv(gym.Env):
         self.max_steps = max_steps
         self.time_limit = time_limit
         self.render_mode = render_mode
-        self._stochastic_source = stochastic
+        for name, value in (("max_nodes", max_nodes), ("max_props", max_props),
+                            ("max_fluents", max_fluents), ("max_deadlines", max_deadlines),
+                            ("robots", robots), ("max_steps", max_steps)):
+            if value is not None and (not isinstance(value, (int, np.integer))
+                                      or isinstance(value, bool) or value < 1):
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if not (isinstance(plan_time_limit, (int, float)) and math.isfinite(plan_time_limit)
+                and plan_time_limit > 0):
+            raise ValueError(f"plan_time_limit must be a finite number > 0, got "
+                             f"{plan_time_limit!r}")
         self._models: Dict[str, GroundModel] = {}
         self._task_cache: Dict[Tuple[str, str], Task] = {}
         samples = [self._load(d, p) for _, d, p in self.tasks]
@@ -188,6 +207,9 @@ class DispatchEnv(gym.Env):
             samples.append(self._load(*generator(0)[1:]))
         self._schemas = list(schemas) if schemas is not None else sorted(
             {a.schema for t in samples for a in t.actions})
+        # read and checked once, here: a bad model fails at make, not at reset
+        self._stochastic_source = StochasticModel.resolve(
+            stochastic, {a.schema for t in samples for a in t.actions})
         self._robot_type = "robot"
         robots_seen = max((len(t.objects_of_type(self._robot_type)) for t in samples), default=0)
         plan_nodes = 1 + 2 * max((len(self._initial_plan(t).steps) for t in samples), default=1)
@@ -223,18 +245,12 @@ class DispatchEnv(gym.Env):
 
     def _model(self, task: Task) -> GroundModel:
         if task.content_hash not in self._models:
-            source = self._stochastic_source
-            if source is None:
-                model = StochasticModel.deterministic()
-            elif isinstance(source, StochasticModel):
-                model = source
-            else:
-                model = StochasticModel.load(source, sorted({a.schema for a in task.actions}))
-            self._models[task.content_hash] = GroundModel(task, model)
+            self._models[task.content_hash] = GroundModel(task, self._stochastic_source)
         return self._models[task.content_hash]
 
     def _initial_plan(self, task: Task):
         result = plan_task(task, self.planner, self.plan_time_limit)  # the on-disk plan cache
+        self._initial_clock_limited = int(result.clock_limited)
         if not result.solved:
             raise RuntimeError(f"task {task.name}: the planner found no initial plan "
                                f"({result.status.value}: {result.reason})")
@@ -262,7 +278,9 @@ class DispatchEnv(gym.Env):
         plan = self._initial_plan(task)
         self.executor = Executor(task, self._model(task), self.np_random, self.repairer,
                                  threshold=self.threshold)
+        self.executor.max_nodes = self.max_nodes  # a repair returns no longer plan
         self.executor.reset(plan)
+        self.executor.metrics.clock_limited += self._initial_clock_limited
         if self.executor.graph.num_nodes > self.max_nodes:
             raise ValueError(f"task {self.task_name}: its plan has "
                              f"{self.executor.graph.num_nodes} nodes, more than max_nodes="
@@ -303,21 +321,13 @@ class DispatchEnv(gym.Env):
             self._last_invalid = True
             return -cfg.invalid
         if action == self.WAIT:
-            if math.isinf(ex.next_decision_time()):
-                self._failure_reason = "nothing left to wait for"
-                self._terminated = True
-            else:
-                ex.wait()
+            ex.wait()  # the mask offers WAIT only when there is something to wait for
             return 0.0
         if action == self.REPAIR:
             result = ex.repair()
             self._owners_and_schemas()  # the plan graph may be new
             if not result.ok and not ex.done:
                 self._failure_reason = f"repair failed: {result.reason}"
-                self._terminated = True
-            elif ex.graph.num_nodes > self.max_nodes:
-                self._failure_reason = (f"the repaired plan has {ex.graph.num_nodes} nodes, "
-                                        f"more than max_nodes={self.max_nodes}")
                 self._terminated = True
             return -cfg.replan
         ex.dispatch(action)
@@ -347,8 +357,7 @@ class DispatchEnv(gym.Env):
         return float(reward), self._terminated, truncated
 
     def action_masks(self) -> np.ndarray:
-        """np.int8 over the action space; WAIT is always 1, REPAIR too unless
-        ``repair_when="needed"`` (see the class docstring)."""
+        """np.int8 over the action space (see the class docstring's Action Space)."""
         return self._current_mask().copy()
 
     def _current_mask(self) -> np.ndarray:
@@ -364,6 +373,10 @@ class DispatchEnv(gym.Env):
         else:
             m = ex.mask(copy=False)  # no longer than max_nodes (reset and REPAIR check)
             out[:len(m)] = m
+            if math.isinf(ex.next_decision_time()):
+                out[self.WAIT] = 0  # nothing executing and nothing ahead to wait for
+                if not np.count_nonzero(out):
+                    out[self.REPAIR] = 1
             if self.repair_when == "needed":
                 # a trigger since the last dispatch, or nothing to dispatch or run
                 out[self.REPAIR] = ex.has_recent_triggers or (
@@ -386,6 +399,12 @@ class DispatchEnv(gym.Env):
         self.executor = None
 
     # --- helpers --------------------------------------------------------------------------
+
+    def timings(self) -> Dict[str, float]:
+        """Wall-clock seconds of the episode so far (machine-dependent, so not in ``info``):
+        ``repair_time``, the repairer's compute time."""
+        return {"repair_time": 0.0 if self.executor is None
+                else self.executor.metrics.repair_time}
 
     def _owners_and_schemas(self):
         g = self.executor.graph
@@ -413,7 +432,7 @@ class DispatchEnv(gym.Env):
                 "actions_executed": m.actions_executed, "failures": m.failures,
                 "success": bool(ex.done), "gat": m.goal_time,
                 "failure_reason": m.failure_reason or self._failure_reason,
-                "repair_time": m.repair_time, "replan_causes": dict(m.replan_causes),
+                "replan_causes": dict(m.replan_causes), "clock_limited": m.clock_limited,
                 "clock": ex.now}
         if self.symbolic_info:
             info["symbolic"] = SymbolicView(ex)

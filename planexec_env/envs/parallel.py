@@ -86,6 +86,10 @@ class DispatchParallelEnv(ParallelEnv):
     def executor(self):
         return self._env.executor
 
+    def timings(self) -> Dict[str, float]:
+        """Wall-clock seconds of the episode so far (see :meth:`DispatchEnv.timings`)."""
+        return self._env.timings()
+
     # --- API ----------------------------------------------------------------------------
 
     def reset(self, seed: Optional[int] = None, options: Optional[dict] = None):

@@ -45,7 +45,7 @@ class PlanCache:
         return result
 
     def put(self, key: str, result: PlannerResult) -> None:
-        if result.status not in _CACHEABLE:
+        if result.status not in _CACHEABLE or result.clock_limited:
             return
         from dataclasses import replace
 

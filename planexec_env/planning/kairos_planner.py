@@ -3,22 +3,90 @@
 We hand Kairos the PDDL texts directly (its own parser gives file/line diagnostics), with
 ``anytime=False`` unless asked: the first plan is returned. Kairos cannot prove a deadline
 infeasible quickly, so a timeout means "no plan found".
+
+Every preset of the portfolio is bounded by search effort, not by the clock: a preset's
+answer counts only if Kairos found it within that preset's number of expanded states, as
+Kairos' own log reports them (the search is single-threaded and seeded, so the count at
+which a plan appears is the same on every machine and under any load). A preset whose count
+passes its bound is stopped and the next one tried. The time limit stays as a safety net
+only: a call that ends on it is marked ``clock_limited`` (its answer may depend on the
+machine's speed) and is never cached.
 """
 
 from __future__ import annotations
 
 import time
-from typing import Dict, Optional
+from typing import Dict, Optional, Sequence, Tuple, Union
 
 from .plan import PlanStep, TimeTriggeredPlan, round_time
 from .result import PlannerResult, PlanStatus
 from .worker import shared_worker
 
-#: Kairos search presets tried in turn (see KairosPlanner).
-DEFAULT_SEARCH = ("lama-novelty", "goals", "ehc", "auto")
+#: Kairos search presets tried in turn, each with its bound on expanded states (see
+#: KairosPlanner and the README's planner section for the measurements behind them).
+DEFAULT_SEARCH: Tuple[Tuple[str, int], ...] = (
+    ("lama-novelty", 1000), ("goals", 5000), ("ehc", 20000), ("auto", 20000))
 
 #: Extra seconds the child gets beyond Kairos' own timeout before it is killed.
 GRACE_SECONDS = 2.0
+
+Preset = Union[str, Tuple[str, int], Sequence]
+
+
+def _expansions(message: str) -> Optional[int]:
+    """The expanded-state count in one of Kairos' search log lines ("(34 expanded, ...",
+    "(151 steps, 3340 expanded)"), else None."""
+    at = message.find(" expanded")
+    if at < 0:
+        return None
+    start = at
+    while start > 0 and message[start - 1].isdigit():
+        start -= 1
+    return int(message[start:at]) if start < at else None
+
+
+def _run_preset(kairos, problem, opts, limit: int) -> Dict:
+    """One preset under its effort bound: its plans found within ``limit`` expansions (the
+    last is the best), whether the bound stopped it, and whether the clock did."""
+    import threading
+
+    counted = [0]
+    over = threading.Event()
+    done = threading.Event()
+    plans = []
+
+    def on_log(level, channel, message):
+        n = _expansions(message)
+        if n is not None:
+            counted[0] = max(counted[0], n)
+            if n > limit:
+                over.set()
+                done.set()
+
+    def on_plan(plan, index, elapsed, optimal):
+        if not over.is_set() and counted[0] <= limit:
+            plans.append(plan)
+
+    search = kairos.Planner().start(problem, opts, on_plan=on_plan, on_log=on_log)
+    outcome = {}
+
+    def wait():
+        outcome["result"] = search.wait()
+        done.set()
+
+    waiter = threading.Thread(target=wait, daemon=True)
+    waiter.start()
+    done.wait()
+    if over.is_set():
+        search.stop()
+    waiter.join()
+    result = outcome["result"]
+    if not over.is_set() and result.stats.expanded > limit:
+        over.set()
+        if not opts.anytime:
+            plans.clear()  # the first plan came after the bound
+    clock = result.stop_reason.name == "TIMEOUT" and not over.is_set()
+    return {"plans": plans, "over": over.is_set(), "clock": clock, "result": result}
 
 
 def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
@@ -30,29 +98,46 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
         problem = kairos.parse_problem(problem_text, domain, "problem.pddl")
     except kairos.PddlError as e:
         return {"status": "unsupported", "reason": str(e).splitlines()[0], "steps": None}
-    import time
-
-    presets = list(options.pop("search"))
+    presets = [tuple(p) for p in options.pop("search")]
+    max_steps = options.pop("max_steps", None)
     deadline = time.monotonic() + options["timeout"]
-    for k, preset in enumerate(presets):
+    clock_limited, tried, result, plan = False, [], None, None
+    for preset, limit in presets:
         opts = kairos.SearchOptions()
         for key, value in options.items():
             if key == "engine":
                 value = kairos.Engine[str(value).upper()]
             setattr(opts, key, value)
+        opts.log_level = kairos.LogLevel.DEBUG  # the expansion counts come with the log
         if preset != "auto":
             opts.search = preset
-        remaining = max(0.01, deadline - time.monotonic())
-        opts.timeout = remaining / (len(presets) - k)  # an equal share of what is left
-        result = kairos.Planner().solve(problem, opts)
-        if result.plan is not None or result.status == kairos.Status.UNSOLVABLE:
+        opts.timeout = max(0.01, deadline - time.monotonic())  # the safety net: all that is left
+        run = _run_preset(kairos, problem, opts, int(limit))
+        result = run["result"]
+        clock_limited |= run["clock"]
+        tried.append(f"{preset}: {'over its bound' if run['over'] else result.status.name}")
+        if run["plans"]:
+            steps = len(run["plans"][-1].steps)
+            if max_steps is None or steps <= max_steps:
+                plan = run["plans"][-1]
+                break
+            tried[-1] = f"{preset}: a plan of {steps} steps, more than max_steps={max_steps}"
+            continue
+        if result.status == kairos.Status.UNSOLVABLE and not run["over"]:
+            break
+        if time.monotonic() >= deadline:
             break
     steps = None
-    if result.plan is not None:
-        steps = [(s.time, s.name, list(s.args), s.duration if result.plan.temporal else None)
-                 for s in result.plan.steps]
-    return {"status": result.status.name, "stop": result.stop_reason.name, "search": preset,
-            "reason": "; ".join(str(d) for d in result.diagnostics)[:500], "steps": steps}
+    if plan is not None:
+        steps = [(s.time, s.name, list(s.args), s.duration if plan.temporal else None)
+                 for s in plan.steps]
+    status = "SOLVED" if plan is not None else result.status.name
+    if plan is None and status in ("SOLVED", "CANCELLED"):
+        status = "NO_PLAN_FOUND" if not clock_limited else "TIMEOUT"
+    return {"status": status, "search": preset, "clock_limited": clock_limited,
+            "reason": "; ".join(tried + [str(d) for d in result.diagnostics])[:500],
+            "steps": steps, "exhausted_bounds": plan is None and not clock_limited
+            and status != "UNSOLVABLE"}
 
 
 _STATUS = {
@@ -70,44 +155,64 @@ _STATUS = {
 }
 
 
+def _preset(entry: Preset, default_limit: int) -> Tuple[str, int]:
+    if isinstance(entry, str):
+        return entry, default_limit
+    name, limit = entry
+    if not isinstance(name, str) or int(limit) < 1:
+        raise ValueError(f"search: each entry is a preset name or (name, max_expansions >= 1),"
+                         f" got {entry!r}")
+    return name, int(limit)
+
+
 class KairosPlanner:
     """The Kairos temporal/numeric planner.
 
-    The default is a portfolio of Kairos' search presets tried in turn, each with an equal
-    share of the time left: measured on the paper suite (README), ``lama-novelty`` finds short
-    plans (at most 40 steps) in 0.1 s median but misses one deadline task within 10 s, which
-    ``goals`` solves; Kairos' ``auto`` preset returns plans of up to 994 steps (the battery
-    fluent defeats duplicate detection and the search wanders).
+    The default is a portfolio of Kairos' search presets tried in turn, each bounded by a
+    number of expanded states (deterministic: the same answer under any load). Measured on
+    the paper suite (README), ``lama-novelty`` finds short plans but costs 1-3 ms per
+    expansion and needs up to 4,309 on one task; ``goals`` needs up to 4,101 at about 0.2 ms
+    each; Kairos' ``auto`` preset returns plans of up to 994 steps (the battery fluent defeats
+    duplicate detection and the search wanders).
 
     Args:
-        search: one Kairos search preset, or a sequence of presets tried in turn.
-        anytime: keep improving the plan until the time limit (default False: first plan).
+        search: one Kairos search preset, or a sequence of presets tried in turn; each entry
+            a name (bounded by ``max_expansions``) or ``(name, max_expansions)``.
+        anytime: keep improving the plan within the bound (default False: first plan).
         engine: Kairos engine ("auto", "m1", "m2", "m3").
         seed: Kairos' search seed.
-        threads: search threads (default 1: the machine has 2 cores and runs envs beside).
+        threads: search threads (1: a multi-threaded search is not deterministic).
+        max_expansions: the bound of the entries given by name only.
     """
 
     name = "kairos"
+    supports_max_steps = True
 
-    def __init__(self, search=DEFAULT_SEARCH, anytime: bool = False, engine: str = "auto",
-                 seed: int = 0, threads: int = 1):
-        self.search = (search,) if isinstance(search, str) else tuple(search)
-        if not self.search:
+    def __init__(self, search: Union[Preset, Sequence[Preset]] = DEFAULT_SEARCH,
+                 anytime: bool = False, engine: str = "auto", seed: int = 0, threads: int = 1,
+                 max_expansions: int = 20000):
+        entries = [search] if isinstance(search, str) or (
+            len(search) == 2 and isinstance(search[1], int)) else list(search)
+        if not entries:
             raise ValueError("search: give at least one Kairos search preset")
+        self.search = tuple(_preset(e, max_expansions) for e in entries)
         self.anytime = bool(anytime)
         self.engine = engine
         self.seed = int(seed)
         self.threads = int(threads)
 
     def settings(self) -> Dict:
-        return {"search": list(self.search), "anytime": self.anytime, "engine": self.engine, "seed": self.seed,
-                "threads": self.threads}
+        return {"search": [list(p) for p in self.search], "anytime": self.anytime,
+                "engine": self.engine, "seed": self.seed, "threads": self.threads}
 
     def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
-                   epsilon: Optional[float] = None) -> PlannerResult:
-        options = dict(search=self.search, timeout=float(time_limit), anytime=self.anytime,
-                       engine=self.engine,
-                       seed=self.seed, threads=self.threads)
+                   epsilon: Optional[float] = None,
+                   max_steps: Optional[int] = None) -> PlannerResult:
+        """Plans the texts; ``max_steps``: a preset's plan with more steps does not count (the
+        next preset is tried), for callers whose layout holds plans up to a length."""
+        options = dict(search=[list(p) for p in self.search], timeout=float(time_limit),
+                       anytime=self.anytime, engine=self.engine, seed=self.seed,
+                       threads=self.threads, max_steps=max_steps)
         if epsilon is not None:
             options["epsilon"] = float(epsilon)
         began = time.perf_counter()
@@ -118,19 +223,23 @@ class KairosPlanner:
         base = dict(planner=self.name, time=elapsed, settings=self.settings())
         if outcome.kind == "timeout":
             return PlannerResult(PlanStatus.TIMEOUT, None, reason=(
-                f"no plan within {time_limit:g} s; {outcome.message}"), **base)
+                f"no plan within {time_limit:g} s; {outcome.message}"), clock_limited=True,
+                **base)
         if outcome.kind != "ok":
             return PlannerResult(PlanStatus.CRASH, None, reason="kairos crashed",
                                  stderr=outcome.message[-2000:], **base)
         data = outcome.value
+        clock = bool(data.get("clock_limited"))
         if data["steps"] is not None:
             plan = TimeTriggeredPlan(tuple(
                 PlanStep(round_time(t), a.lower(), tuple(x.lower() for x in args),
                          None if d is None else round_time(d))
                 for t, a, args, d in data["steps"]))
-            return PlannerResult(PlanStatus.SOLVED, plan, **base)
+            return PlannerResult(PlanStatus.SOLVED, plan, clock_limited=clock, **base)
         status = _STATUS.get(data["status"], PlanStatus.CRASH)
         reason = {PlanStatus.TIMEOUT: f"no plan within {time_limit:g} s",
                   PlanStatus.UNSOLVABLE: "kairos: no plan exists"}.get(status, "")
-        reason = reason or f"kairos: {data['status'].lower()}: {data['reason']}"
-        return PlannerResult(status, None, reason=reason, **base)
+        if data.get("exhausted_bounds"):
+            status, reason = PlanStatus.TIMEOUT, "no plan within the presets' expansion bounds"
+        reason = f"{reason or 'kairos: ' + data['status'].lower()} ({data['reason']})"
+        return PlannerResult(status, None, reason=reason, clock_limited=clock, **base)

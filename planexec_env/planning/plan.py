@@ -8,6 +8,10 @@ from typing import Iterable, List, Optional, Tuple
 
 #: Plan times are kept to this many decimals (planners print 3 to 9).
 TIME_DECIMALS = 6
+#: The one tolerance for comparing two times anywhere in planexec (the clock, plan times, STN
+#: distances): plans come at the planners' millisecond resolution and times are sums of
+#: durations and epsilons, so two times within 1e-6 are the same instant.
+TIME_TOLERANCE = 1e-6
 
 
 def round_time(t: float) -> float:

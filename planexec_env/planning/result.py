@@ -29,6 +29,8 @@ class PlannerResult:
         reason: one line saying why there is no plan.
         stderr: the planner's error output (tail), for crashes.
         cached: whether the result came from the plan cache.
+        clock_limited: a wall-clock limit (the safety net) ended part of the call, so the
+            answer may depend on the machine's speed and load; never cached.
     """
 
     status: PlanStatus
@@ -39,6 +41,12 @@ class PlannerResult:
     stderr: str = ""
     cached: bool = False
     settings: dict = field(default_factory=dict)
+    #: None: derived from the status (a TIMEOUT is the clock's, unless the adapter says not)
+    clock_limited: Optional[bool] = None
+
+    def __post_init__(self):
+        if self.clock_limited is None:
+            object.__setattr__(self, "clock_limited", self.status is PlanStatus.TIMEOUT)
 
     @property
     def solved(self) -> bool:
@@ -48,6 +56,7 @@ class PlannerResult:
         return {
             "status": self.status.value, "planner": self.planner, "time": self.time,
             "reason": self.reason, "stderr": self.stderr, "settings": self.settings,
+            "clock_limited": self.clock_limited,
             "plan": None if self.plan is None else [
                 [s.start, s.action, list(s.args), s.duration] for s in self.plan.steps],
         }
@@ -61,4 +70,5 @@ class PlannerResult:
             plan = TimeTriggeredPlan(tuple(PlanStep(t, a, tuple(args), d)
                                            for t, a, args, d in data["plan"]))
         return cls(PlanStatus(data["status"]), plan, data["planner"], data["time"],
-                   data["reason"], data["stderr"], cached, data.get("settings", {}))
+                   data["reason"], data["stderr"], cached, data.get("settings", {}),
+                   bool(data.get("clock_limited", False)))

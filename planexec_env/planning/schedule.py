@@ -23,10 +23,20 @@ def ground_steps(task: Task, plan: TimeTriggeredPlan) -> List[GroundAction]:
     return [task.action(s.action, s.args) for s in plan.steps]
 
 
-class _Footprint:
-    """What one happening reads and writes, as bitsets and fluent sets."""
+class Footprint:
+    """What one happening reads and writes, as bitsets and fluent sets; two happenings are
+    mutex (PDDL2.1: they must be epsilon apart) when one :meth:`interferes` with the other."""
 
     __slots__ = ("pos", "neg", "read", "add", "delete", "written")
+
+    @classmethod
+    def literal(cls, prop: int) -> "Footprint":
+        """A timed initial literal's happening: it sets or clears ``prop``."""
+        out = cls.__new__(cls)
+        out.pos = out.neg = 0
+        out.add = out.delete = 1 << prop
+        out.read = out.written = frozenset()
+        return out
 
     def __init__(self, action: GroundAction, snap: SnapAction):
         from ..task.expressions import fluents_of
@@ -41,7 +51,7 @@ class _Footprint:
         self.add, self.delete = snap.add_bits, snap.delete_bits
         self.written = snap.fluents_written()
 
-    def interferes(self, other: "_Footprint") -> bool:
+    def interferes(self, other: "Footprint") -> bool:
         touched, touched_other = self.add | self.delete, other.add | other.delete
         if touched & (other.pos | other.neg) or touched_other & (self.pos | self.neg):
             return True
@@ -57,9 +67,9 @@ def separate(task: Task, plan: TimeTriggeredPlan, epsilon: float = DEFAULT_EPSIL
     steps = list(plan.steps)
     events = []  # (time, kind order, step, offset, snap)
     for k, (step, action) in enumerate(zip(steps, actions)):
-        events.append((step.start, 1, k, 0.0, _Footprint(action, action.start)))
+        events.append((step.start, 1, k, 0.0, Footprint(action, action.start)))
         if action.end is not None:
-            events.append((step.end, 0, k, step.duration or 0.0, _Footprint(action, action.end)))
+            events.append((step.end, 0, k, step.duration or 0.0, Footprint(action, action.end)))
     events.sort(key=lambda e: (e[0], e[1], e[2]))
     constraints = []
     for i, (_, _, ki, oi, si) in enumerate(events):

@@ -17,10 +17,11 @@ from typing import Iterable, Tuple
 import numpy as np
 
 from ..kernels import floyd_warshall_inplace, stn_add_constraint, stn_fix_pair
+from ..planning.plan import TIME_TOLERANCE
 
 INF = float("inf")
 #: Slack for rounding: times are sums of durations and epsilons (34.003 - 34.002 < 0.001).
-TOLERANCE = 1e-9
+TOLERANCE = TIME_TOLERANCE
 
 
 def floyd_warshall(weights: np.ndarray) -> np.ndarray:

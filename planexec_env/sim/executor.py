@@ -15,6 +15,13 @@ raised since the plan was installed):
   come) but its conditions are believed false;
 - ``temporal_violation``: an executed time breaks the plan's temporal constraints (an action
   ran long), or a pending node's latest time has passed.
+
+Times: the clock and the plan graph's times are floats at the planners' millisecond
+resolution; two times are compared with the one tolerance ``planning.plan.TIME_TOLERANCE``
+(1e-6), never
+with raw equality. PDDL2.1 needs mutex happenings at least ``epsilon`` apart, so a node whose
+action interferes with a happening less than ``epsilon`` ago waits until then (the order
+extractor and the mask may reorder the plan; what runs stays a valid PDDL2.1 plan).
 """
 
 from __future__ import annotations
@@ -26,7 +33,8 @@ from typing import Dict, List, Optional, Set
 import numpy as np
 
 from ..kernels import FLAG_ROWS, OPS, csr, plan_tables, plan_vectors
-from ..planning.plan import TimeTriggeredPlan
+from ..planning.plan import TIME_TOLERANCE, TimeTriggeredPlan
+from ..planning.schedule import Footprint
 from ..plans.graph import END, INSTANT, START, PlanContext, PlanGraph, build_plan_graph
 from ..plans.orders import OrderProblem, OrderState
 from ..plans.stn import STN, fix_pair
@@ -43,7 +51,7 @@ _FLIPPED = {"<=": ">=", "<": ">", ">=": "<=", ">": "<", "==": "=="}
 CAUSE_ORDER = ("action_failed", "temporal_violation", "precondition_false")
 STATUS_NAMES = ("pending", "executing", "done")
 TRIGGERS = ("action_failed", "precondition_false", "temporal_violation")
-TOLERANCE = 1e-6
+TOLERANCE = TIME_TOLERANCE
 
 
 @dataclass
@@ -54,6 +62,9 @@ class Metrics:
     repair_time: float = 0.0
     goal_time: Optional[float] = None   # goal achievement time (GAT)
     failure_reason: str = ""
+    #: calls that ended on a wall-clock safety net (planner calls, dispatcher decisions):
+    #: the episode is then not guaranteed to reproduce on another machine or under load
+    clock_limited: int = 0
     # why each replan happened: the strongest trigger raised since the last dispatch
     # (action_failed, temporal_violation, precondition_false) or "no_trigger" (a dispatcher
     # that found no way to go on, e.g. RO with no valid order)
@@ -79,7 +90,10 @@ class Executor:
         self.threshold = threshold
         self.epsilon = epsilon
         self.metrics = Metrics()
+        #: the most plan graph nodes the caller can hold (its layout); None: no bound
+        self.max_nodes: Optional[int] = None
         self.world: Optional[World] = None
+        self._footprints: Dict[tuple, Footprint] = {}
         self._version = 0
         self._cache: Dict[str, object] = {}
 
@@ -91,6 +105,7 @@ class Executor:
         self.metrics = Metrics()
         self.triggers: Set[str] = set()
         self.events: List[WorldEvent] = []
+        self._recent: List[tuple] = []  # (time, happening key) less than epsilon ago
         self._interrupts: List = []     # bail-outs still to carry out (paper 001)
         self._redirected: Dict[int, int] = {}  # action -> the bits its bail-out changes
         self.done = False
@@ -178,6 +193,8 @@ class Executor:
         self._due, self._due_plan, self._mask_base, self._false_due, self._general_false = \
             self._flags
         self._vectors_version = -1
+        self._blocks_version = -1
+        self._mutex_rows: Dict[tuple, np.ndarray] = {}  # happening key -> mutex start nodes
         self._mask_key = None
         self._next_decision_version = -1
         self._nodes_of_action: Dict[int, List[int]] = {}
@@ -302,6 +319,9 @@ class Executor:
             else:
                 self._vectors()
                 out = self._mask_base.copy()
+                blocked = self._instant_blocks()[0]
+                if blocked is not None:
+                    out &= ~blocked
                 for a in self.world.running:
                     for node in self._nodes_of_action.get(a, ()):
                         out[node] = False
@@ -361,7 +381,51 @@ class Executor:
         self._vectors()  # the next earliest start of a due node, in the POP or the plan
         if self._next_start < math.inf:
             t = min(t, self._next_start + self.offset)
-        return t
+        return min(t, self._instant_blocks()[1])
+
+    def _instant_blocks(self):
+        """``(blocked, release)``: the nodes the mask would offer that are mutex with a
+        happening less than ``epsilon`` ago (None if there are none), and the first time one
+        of them is released (inf if none). Once per state version."""
+        if self._blocks_version == self._version:
+            return self._blocks
+        blocked, release = None, math.inf
+        if self._recent:
+            self._vectors()
+            candidates = self._mask_base
+            if candidates.any():
+                for t, key in self._recent:
+                    hit = self._mutex_row(key) & candidates
+                    if hit.any():
+                        blocked = hit if blocked is None else blocked | hit
+                        release = min(release, t + self.epsilon)
+        self._blocks, self._blocks_version = (blocked, release), self._version
+        return self._blocks
+
+    def _footprint(self, key: tuple) -> Footprint:
+        """What a happening reads and writes: ``("start"|"end", action)`` or ``("til",
+        prop)``; cached per task."""
+        cache = self._footprints
+        if key not in cache:
+            kind, x = key
+            if kind == "til":
+                cache[key] = Footprint.literal(x)
+            else:
+                action = self.task.actions[x]
+                cache[key] = Footprint(action, action.end if kind == "end" else action.start)
+        return cache[key]
+
+    def _mutex_row(self, key: tuple) -> np.ndarray:
+        """The start/instant nodes of the current plan whose happening is mutex with the
+        happening ``key`` (computed once per plan and happening)."""
+        row = self._mutex_rows.get(key)
+        if row is None:
+            happening, g = self._footprint(key), self.graph
+            row = np.zeros(g.num_nodes, dtype=bool)
+            for v in np.flatnonzero(self._startlike):
+                row[v] = self._footprint(("start", int(g.actions[v]))).interferes(happening)
+            self._mutex_rows[key] = row
+        return row
 
     # --- actions --------------------------------------------------------------------------
 
@@ -417,11 +481,14 @@ class Executor:
         request = RepairRequest(
             self.task, self.belief.believed_props(), self.world.values.copy(),
             [(a, r.start_time) for a, r in self.world.running.items()], self.plan, self.now,
-            self.world.future_tils(), self.pending_actions())
+            self.world.future_tils(), self.pending_actions(),
+            None if self.max_nodes is None else (self.max_nodes - 1) // 2)
         result = self.repairer.repair(request)
         self.metrics.replans += 1
         self.metrics.replan_causes[cause] = self.metrics.replan_causes.get(cause, 0) + 1
         self.metrics.repair_time += result.compute_time
+        if result.planner_result is not None and result.planner_result.clock_limited:
+            self.metrics.clock_limited += 1
         if result.ok:
             origin = self.now if result.origin is None else max(result.origin, self.now)
             if origin > self.now:
@@ -433,6 +500,10 @@ class Executor:
                 prepared = self._prepare(result.plan, context)
             except ValueError as e:  # e.g. a repaired plan that misses a deadline
                 return RepairResult(None, f"the repaired plan cannot be executed: {e}",
+                                    result.compute_time, result.planner_result)
+            if self.max_nodes is not None and prepared[0].num_nodes > self.max_nodes:
+                return RepairResult(None, f"the repaired plan has {prepared[0].num_nodes} "
+                                          f"nodes, more than max_nodes={self.max_nodes}",
                                     result.compute_time, result.planner_result)
             self._install(result.plan, origin, context, prepared)
             self._interrupts = sorted(result.interrupts, key=lambda b: b.time)
@@ -511,6 +582,10 @@ class Executor:
         touched = 0
         for ev in events:
             self.events.append(ev)
+            if ev.kind in ("start", "end"):
+                self._recent.append((ev.time, (ev.kind, ev.action)))
+            elif ev.kind == "til":
+                self._recent.append((ev.time, ("til", ev.prop)))
             action = self.task.actions[ev.action] if ev.action >= 0 else None
             if ev.kind == "start":
                 touched |= action.start.add_bits | action.start.delete_bits
@@ -538,6 +613,9 @@ class Executor:
                 # trying reveals whether the action's conditions hold
                 touched |= action.start.pre_pos_bits | action.start.pre_neg_bits
         world = self.world
+        if self._recent:
+            self._recent = [(t, key) for t, key in self._recent
+                            if world.time + TOLERANCE < t + self.epsilon]
         self.belief.observe(world.props, world.time, touched)
         self._version += 1
         self._vectors()

@@ -32,6 +32,8 @@ class RepairRequest:
     #: the current plan's steps not started yet, as ground actions in planned order (what
     #: plan repair reuses, paper 002)
     pending: Tuple[int, ...] = ()
+    #: the longest plan the executor can install (its env's layout), None: no bound
+    max_steps: Optional[int] = None
 
     def relative_tils(self) -> List[Tuple[float, int, bool]]:
         """The future TILs relative to ``now`` (the time origin of a plan made now)."""
@@ -104,19 +106,27 @@ class PlannerRepairer:
         self.validate_plans = (self.planner.name == "lpg" if validate_plans is None
                                else validate_plans)
 
-    def solve_raw(self, task: Task, domain_text: str,
-                  problem_text: str) -> Union[PlannerResult, RepairResult]:
+    def solve_raw(self, task: Task, domain_text: str, problem_text: str,
+                  max_steps: Optional[int] = None) -> Union[PlannerResult, RepairResult]:
         """The planner's (cached) answer for the texts: a solved PlannerResult as the planner
-        wrote it, or a failed RepairResult saying why."""
+        wrote it, or a failed RepairResult saying why. ``max_steps``: a longer plan is a
+        failed repair (a planner that supports the bound tries its next fallback first)."""
         key = hashlib.sha256("\0".join((task.content_hash, self.planner.name,
                                         repr(sorted(self.planner.settings().items())),
-                                        domain_text, problem_text)).encode()).hexdigest()
+                                        repr(max_steps), domain_text, problem_text)
+                                       ).encode()).hexdigest()
         result = self.cache.get(key)
         if result is None:
+            extra = {"max_steps": max_steps} if max_steps is not None and getattr(
+                self.planner, "supports_max_steps", False) else {}
             result = self.validated(self.planner.solve_pddl(
-                domain_text, problem_text, self.time_limit, self.epsilon),
+                domain_text, problem_text, self.time_limit, self.epsilon, **extra),
                 domain_text, problem_text)
             self.cache.put(key, result)
+        if result.solved and max_steps is not None and len(result.plan.steps) > max_steps:
+            return RepairResult(None, f"the planner's plan has {len(result.plan.steps)} steps, "
+                                      f"more than the {max_steps} the env's layout holds",
+                                result.time, result)
         return result if result.solved else self.failure(result)
 
     def validated(self, result: PlannerResult, domain_text: str,
@@ -151,9 +161,10 @@ class PlannerRepairer:
                                 result.time, result)
         return RepairResult(plan, "", result.time, replace(result, plan=plan))
 
-    def solve(self, task: Task, domain_text: str, problem_text: str) -> RepairResult:
+    def solve(self, task: Task, domain_text: str, problem_text: str,
+              max_steps: Optional[int] = None) -> RepairResult:
         """Plans ``problem_text`` against ``domain_text`` and maps the plan onto the task."""
-        result = self.solve_raw(task, domain_text, problem_text)
+        result = self.solve_raw(task, domain_text, problem_text, max_steps)
         if isinstance(result, RepairResult):
             return result
         return self.map_plan(task, result, result.plan)
@@ -177,4 +188,4 @@ class ReplanRepairer(PlannerRepairer):
             return RepairResult(None, "replanning needs every action finished first")
         text = problem_text(request.task, request.props, request.values,
                             tils=request.relative_tils(), name=f"{request.task.name}_replan")
-        return self.solve(request.task, request.task.domain_pddl, text)
+        return self.solve(request.task, request.task.domain_pddl, text, request.max_steps)
