@@ -13,19 +13,24 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-KEYS = [("delivery_deadline_00", "ro", 0), ("delivery_deadline_00", "rp", 0),
-        ("delivery_05", "ro", 1), ("delivery_05", "rp", 1)]
+# one task (one compile, one initial plan per process); both policies replan on these runs
+KEYS = [("delivery_00", "ro", 0), ("delivery_00", "rp", 0), ("delivery_00", "ro", 1),
+        ("delivery_00", "rp", 1)]
+# the code digest is in the config hash; a developer editing files between the two runs
+# changes it, and it says nothing about the episode
+NOT_COMPARED = ("config_hash", "versions")
 
 PLAY = """
 import json, sys
 from training.evaluate import EvalConfig, EpisodeRunner
 from training.results import TIMING
 keys = [tuple(k) for k in json.loads(sys.argv[1])]
+NOT_COMPARED = tuple(json.loads(sys.argv[2]))
 runner = EpisodeRunner(EvalConfig(tasks=tuple(sorted({k[0] for k in keys}))))
 rows = []
 for key in keys:
     row = runner.run(key)
-    rows.append({k: v for k, v in row.items() if k not in TIMING})
+    rows.append({k: v for k, v in row.items() if k not in TIMING + NOT_COMPARED})
 print(json.dumps(rows, sort_keys=True))
 """
 
@@ -36,7 +41,8 @@ def _play(load: bool):
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
             for _ in range(os.cpu_count() or 2)] if load else []
     try:
-        out = subprocess.run([sys.executable, "-c", PLAY, json.dumps(KEYS)], env=env,
+        out = subprocess.run([sys.executable, "-c", PLAY, json.dumps(KEYS),
+                              json.dumps(NOT_COMPARED)], env=env,
                              cwd=str(ROOT), capture_output=True, text=True, timeout=900)
     finally:
         for hog in hogs:

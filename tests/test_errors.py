@@ -226,3 +226,24 @@ def test_baselines_make_accepts_a_gym_made_env(name):
         if terminated or truncated:
             break
     assert terminated and info["success"]
+
+
+@pytest.mark.parametrize("field, value", [("max_nodes", 0), ("max_nodes", -3),
+                                          ("max_props", 0), ("plan_time_limit", 0.0),
+                                          ("plan_time_limit", math.inf)])
+def test_env_sizes_and_limits_are_checked_at_construction(field, value):
+    from planexec_env.envs import make_dispatch_env
+
+    with pytest.raises(ValueError, match=field):
+        make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), stochastic=None,
+                          **{field: value})
+
+
+def test_a_bad_stochastic_model_fails_at_make_not_at_reset(tmp_path):
+    from planexec_env.envs import make_dispatch_env
+    from planexec_env.sim.model import StochasticModelError
+
+    model = tmp_path / "bad.toml"
+    model.write_text("[actions.goto_waypoint]\nfailure_probability = nan\n")
+    with pytest.raises(StochasticModelError, match="failure_probability"):
+        make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), stochastic=str(model))

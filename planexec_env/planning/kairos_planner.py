@@ -85,7 +85,7 @@ def _run_preset(kairos, problem, opts, limit: int) -> Dict:
         over.set()
         if not opts.anytime:
             plans.clear()  # the first plan came after the bound
-    clock = result.stop_reason.name == "TIMEOUT" and not over.is_set()
+    clock = result.stop_reason.name == "TIMEOUT"  # the safety net ended it, not the bound
     return {"plans": plans, "over": over.is_set(), "clock": clock, "result": result}
 
 
@@ -102,7 +102,7 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
     max_steps = options.pop("max_steps", None)
     deadline = time.monotonic() + options["timeout"]
     clock_limited, tried, result, plan = False, [], None, None
-    for preset, limit in presets:
+    for k, (preset, limit) in enumerate(presets):
         opts = kairos.SearchOptions()
         for key, value in options.items():
             if key == "engine":
@@ -111,11 +111,14 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
         opts.log_level = kairos.LogLevel.DEBUG  # the expansion counts come with the log
         if preset != "auto":
             opts.search = preset
-        opts.timeout = max(0.01, deadline - time.monotonic())  # the safety net: all that is left
+        # the safety net: an equal share of what is left. Only a search that runs long between
+        # two log lines (a plateau: Kairos cannot prove a deadline unreachable) meets it
+        opts.timeout = max(0.01, (deadline - time.monotonic()) / (len(presets) - k))
         run = _run_preset(kairos, problem, opts, int(limit))
         result = run["result"]
         clock_limited |= run["clock"]
-        tried.append(f"{preset}: {'over its bound' if run['over'] else result.status.name}")
+        tried.append(f"{preset}: " + ("the safety net" if run["clock"] else "over its bound"
+                                      if run["over"] else result.status.name.lower()))
         if run["plans"]:
             steps = len(run["plans"][-1].steps)
             if max_steps is None or steps <= max_steps:
@@ -134,8 +137,11 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
     status = "SOLVED" if plan is not None else result.status.name
     if plan is None and status in ("SOLVED", "CANCELLED"):
         status = "NO_PLAN_FOUND" if not clock_limited else "TIMEOUT"
+    # Kairos' diagnostics after a clock stop carry state counts and seconds: left out, so
+    # that the reason stays a function of the inputs where the answer is
+    notes = [] if clock_limited else [str(d) for d in result.diagnostics]
     return {"status": status, "search": preset, "clock_limited": clock_limited,
-            "reason": "; ".join(tried + [str(d) for d in result.diagnostics])[:500],
+            "reason": "; ".join(tried + notes)[:500],
             "steps": steps, "exhausted_bounds": plan is None and not clock_limited
             and status != "UNSOLVABLE"}
 
