@@ -111,9 +111,11 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
         opts.log_level = kairos.LogLevel.DEBUG  # the expansion counts come with the log
         if preset != "auto":
             opts.search = preset
-        # the safety net: an equal share of what is left. Only a search that runs long between
-        # two log lines (a plateau: Kairos cannot prove a deadline unreachable) meets it
-        opts.timeout = max(0.01, (deadline - time.monotonic()) / (len(presets) - k))
+        # the safety net: three quarters of what is left (all of it for the last preset).
+        # Only a search that runs long between two log lines (a plateau: Kairos cannot prove
+        # a deadline unreachable) meets it; the later presets need far less time
+        left = deadline - time.monotonic()
+        opts.timeout = max(0.01, left if k == len(presets) - 1 else 0.75 * left)
         run = _run_preset(kairos, problem, opts, int(limit))
         result = run["result"]
         clock_limited |= run["clock"]
