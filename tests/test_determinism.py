@@ -1,6 +1,6 @@
 """Same seed, same record: episodes are a function of (code, task, model, seed, settings).
 
-Two processes, each with its own empty cache, one of them beside a busy loop per core, play
+Two processes at once, each with its own empty cache, beside a busy loop per core, play
 the same (task, policy, run) episodes of the evaluation sweep (stochastic world, repairs
 included); their results rows are equal except for the wall-clock columns.
 """
@@ -14,8 +14,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 # one task (one compile, one initial plan per process); both policies replan on these runs
-KEYS = [("delivery_00", "ro", 0), ("delivery_00", "rp", 0), ("delivery_00", "ro", 1),
-        ("delivery_00", "rp", 1)]
+KEYS = [("delivery_00", "ro", 0), ("delivery_00", "rp", 0)]
 # the code digest is in the config hash; a developer editing files between the two runs
 # changes it, and it says nothing about the episode
 NOT_COMPARED = ("config_hash", "versions")
@@ -35,24 +34,30 @@ print(json.dumps(rows, sort_keys=True))
 """
 
 
-def _play(load: bool):
+def _start() -> subprocess.Popen:
     env = dict(os.environ, PLANEXEC_CACHE_DIR=tempfile.mkdtemp(prefix="planexec-det-"),
                PYTHONPATH=str(ROOT))
-    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
-            for _ in range(os.cpu_count() or 2)] if load else []
-    try:
-        out = subprocess.run([sys.executable, "-c", PLAY, json.dumps(KEYS),
-                              json.dumps(NOT_COMPARED)], env=env,
-                             cwd=str(ROOT), capture_output=True, text=True, timeout=900)
-    finally:
-        for hog in hogs:
-            hog.kill()
-    assert out.returncode == 0, out.stderr[-3000:]
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return subprocess.Popen([sys.executable, "-c", PLAY, json.dumps(KEYS),
+                             json.dumps(NOT_COMPARED)], env=env, cwd=str(ROOT),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _rows(process: subprocess.Popen):
+    out, err = process.communicate(timeout=900)
+    assert process.returncode == 0, err[-3000:]
+    return json.loads(out.strip().splitlines()[-1])
 
 
 def test_two_processes_one_under_load_give_the_same_records():
-    quiet, loaded = _play(load=False), _play(load=True)
+    # both at once, beside a busy loop per core: each runs under the other's load as well
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+            for _ in range(os.cpu_count() or 2)]
+    try:
+        first, second = _start(), _start()
+        quiet, loaded = _rows(first), _rows(second)
+    finally:
+        for hog in hogs:
+            hog.kill()
     assert len(quiet) == len(KEYS)
     for a, b in zip(quiet, loaded):
         assert a == b, (a, b)

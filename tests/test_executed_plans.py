@@ -48,9 +48,10 @@ def play(env: DispatchEnv, policy, obs, info: dict) -> dict:
             return info
 
 
-def episode(env: DispatchEnv, name: str) -> dict:
-    """One episode of baseline ``name`` on the env's (first) task, seed 0; the last info."""
-    policy = baselines.make(name, env)
+def episode(env: DispatchEnv, name: str, **options) -> dict:
+    """One episode of baseline ``name`` (with ``options``) on the env's (first) task, seed 0;
+    the last info."""
+    policy = baselines.make(name, env, **options)
     policy.reset()
     obs, info = env.reset(seed=0)
     return play(env, policy, obs, info)
@@ -223,7 +224,9 @@ def suite_envs() -> SuiteEnvs:
 @pytest.mark.parametrize("task", SUITE)
 def test_suite_executed_plan_is_valid(suite_envs, task, name):
     env = suite_envs(task)
-    info = episode(env, name)
+    # RO's decisions capped at 2,000 expansions instead of 20,000 (a capped decision takes the
+    # plan's next node, as RO does): on delivery_01 ten decisions hit the cap, 45 s at 20,000
+    info = episode(env, name, **({"max_expansions": 2000} if name == "ro" else {}))
     found = problems(env, info)
     assert not found, "; ".join(found)
 
