@@ -5,7 +5,7 @@ STAMP  := $(VENV)/.installed
 DOMAIN := planexec_env/domains/delivery/domain.pddl
 EXAMPLE:= planexec_env/domains/delivery/examples/running_example.pddl
 
-.PHONY: run test bench clean
+.PHONY: run test bench docs clean
 
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
@@ -30,6 +30,10 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/planning.py
+
+# The documentation site (mkdocs-material + mkdocstrings, from the test extra) into site/
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict -d site
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis

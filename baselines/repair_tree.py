@@ -580,7 +580,7 @@ class RepairTreeRepairer(PlannerRepairer):
         text = problem_text(task, request.props, request.values, tils=request.relative_tils(),
                             name=f"{task.name}_replan")
         tree_time = time.perf_counter() - began
-        result = self.solve(task, task.domain_pddl, text)
+        result = self.solve(task, task.domain_pddl, text, request.max_steps)
         result.compute_time += tree_time
         return result
 

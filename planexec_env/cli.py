@@ -175,6 +175,9 @@ def _eval(args) -> int:
             r["task"] in {e.name for e in config.entries()}]
     cells = write_tables(rows, out, policies)
     print(terminal(cells))
+    limited = sum(1 for r in rows if r.get("clock_limited"))
+    print(f"clock-limited episodes: {limited} of {len(rows)} (a planner call or a decision met "
+          f"its wall-clock safety net: not guaranteed to reproduce)")
     print(f"tables: {out / 'table4a.md'}, {out / 'table4a.csv'}, {out / 'table4a.png'}")
     return 1 if summary.errors else 0
 

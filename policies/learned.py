@@ -42,6 +42,9 @@ class LearnedPolicy:
         return bool(self.config.get("train", {}).get("multi_agent", False))
 
     def bind(self, env) -> "LearnedPolicy":
+        """Binds the policy to ``env`` (a wrapped env is unwrapped: the policy reads its
+        action masks)."""
+        env = getattr(env, "unwrapped", env)
         if env.observation_space != self.model.observation_space and not self.multi_agent:
             raise ValueError(f"the env's observation space differs from the model's "
                              f"({self.path or 'in memory'}); build the env with "

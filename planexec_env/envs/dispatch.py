@@ -120,7 +120,8 @@ class DispatchEnv(gym.Env):
     ## Episode End
     ``terminated`` when the goal holds and no action is executing (success), or at a dead end:
     the repairer finds no plan (planner timeout, unsolvable, crash: the reason is in
-    ``info["failure_reason"]``), or nothing can happen any more. ``truncated`` after
+    ``info["failure_reason"]``; when nothing can be dispatched and nothing is ahead, REPAIR
+    is the only action offered). ``truncated`` after
     ``max_steps`` steps or when the clock passes ``time_limit``.
 
     ## Info
