@@ -50,7 +50,8 @@ def main() -> None:
                 action = env.REPAIR
             else:
                 mask = env.action_masks()
-                action = int(rng.choice(np.flatnonzero(mask[:env.REPAIR])))
+                valid = np.flatnonzero(mask[:env.REPAIR])  # WAIT is masked when nothing is ahead
+                action = int(rng.choice(valid)) if len(valid) else env.REPAIR
             began = time.perf_counter()
             obs, reward, terminated, truncated, info = env.step(action)
             elapsed = time.perf_counter() - began

@@ -86,7 +86,8 @@ def ours(domain: str, problem: str, steps: int) -> float:
         episode += 1
         for _ in range(50):
             mask = env.action_masks()
-            action = int(rng.choice(np.flatnonzero(mask[:env.REPAIR])))
+            valid = np.flatnonzero(mask[:env.REPAIR])  # WAIT is masked when nothing is ahead
+            action = int(rng.choice(valid)) if len(valid) else env.REPAIR
             began = time.perf_counter()
             _, _, terminated, truncated, _ = env.step(action)
             spent += time.perf_counter() - began

@@ -250,3 +250,19 @@ def test_plan_cache_ignores_a_malformed_entry(kind, tmp_path):
     assert not marker.exists()
     cache.put("k", _result())  # the planner's new answer replaces it
     assert PlanCache(folder).get("k").plan == _result().plan
+
+
+def test_a_process_decodes_a_cached_task_once_until_its_file_changes(tmp_path, monkeypatch):
+    from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE
+    from planexec_env.task import load_task, loader
+
+    monkeypatch.setenv("PLANEXEC_CACHE_DIR", str(tmp_path))
+    first = load_task(DOMAIN_FILE, RUNNING_EXAMPLE)
+    reads = []
+    real_read = loader.read_task
+    monkeypatch.setattr(loader, "read_task", lambda p: reads.append(p) or real_read(p))
+    assert load_task(DOMAIN_FILE, RUNNING_EXAMPLE) is first and not reads
+    (cached,) = (tmp_path / "tasks").glob("*.json")
+    cached.write_text(cached.read_text() + " ")  # another file now: read (and checked) again
+    again = load_task(DOMAIN_FILE, RUNNING_EXAMPLE)
+    assert reads and again is not first and again.content_hash == first.content_hash

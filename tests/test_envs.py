@@ -201,7 +201,8 @@ def rollout(env, seed, steps=60):
         for value in obs.values():
             assert np.isfinite(value).all()
             assert value.dtype == np.float32
-        a = int(rng.choice(np.flatnonzero(m[:env.REPAIR])))
+        valid = np.flatnonzero(m[:env.REPAIR])  # WAIT is masked when nothing is ahead
+        a = int(rng.choice(valid)) if len(valid) else env.REPAIR
         if info["triggers"]:
             a = env.REPAIR
         obs, reward, terminated, truncated, info = env.step(a)

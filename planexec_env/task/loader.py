@@ -7,7 +7,7 @@ import os
 import re
 import warnings
 from pathlib import Path
-from typing import Iterable, Optional, Tuple, Union
+from typing import Dict, Iterable, Optional, Tuple, Union
 
 from ..errors import PDDLError, PDDLSyntaxError, PDDLUnknownSymbolError, PDDLUnsupportedError
 from .model import Task
@@ -183,6 +183,13 @@ def _read_cached(path: Path) -> Optional[Task]:
         return None
 
 
+#: tasks this process decoded or compiled, by (cache folder, key, paths), with their cache
+#: file's signature: envs built one after another (a training run builds the suite's, the
+#: pool's and the evaluation's) decode each file once; a file changed since is read again
+_LOADED: Dict[Tuple[str, str, str, str], Tuple[object, Task]] = {}
+_LOADED_MAX = 1024
+
+
 def load_task(domain_file: PathLike, problem_file: PathLike, *, dynamic: Iterable[str] = (),
               use_cache: bool = True, cache: Optional[Path] = None) -> Task:
     """The compiled Task of a domain and problem file, compiled once and cached on disk.
@@ -197,12 +204,29 @@ def load_task(domain_file: PathLike, problem_file: PathLike, *, dynamic: Iterabl
     domain_text, problem_text = _read(domain_file), _read(problem_file)
     check_domain_name(domain_text, problem_text, str(problem_file))
     folder = (cache or cache_dir()) / "tasks"
-    path = folder / (_cache_key(domain_text, problem_text, dynamic) + ".json")
+    key = _cache_key(domain_text, problem_text, dynamic)
+    memo = (str(folder), key, str(domain_file), str(problem_file))
+    path = folder / (key + ".json")
+    hit = _LOADED.get(memo)
+    if hit is not None and hit[0] == _signature(path):  # the file is as this process left it
+        return hit[1]
     task = _read_cached(path)
     if task is not None:
         object.__setattr__(task, "source", (str(domain_file), str(problem_file)))
-        return task
-    task = compile_files(domain_file, problem_file, dynamic)
-    folder.mkdir(parents=True, exist_ok=True)
-    write_task(path, task)
+    else:
+        task = compile_files(domain_file, problem_file, dynamic)
+        folder.mkdir(parents=True, exist_ok=True)
+        write_task(path, task)
+    if len(_LOADED) >= _LOADED_MAX:
+        _LOADED.clear()
+    _LOADED[memo] = (_signature(path), task)
     return task
+
+
+def _signature(path: Path) -> Optional[Tuple[int, int, int]]:
+    """What tells a cache file apart from a later one at the same path (None: no file)."""
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_mtime_ns, st.st_size, st.st_ino
