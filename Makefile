@@ -5,7 +5,7 @@ STAMP  := $(VENV)/.installed
 DOMAIN := planexec_env/domains/delivery/domain.pddl
 EXAMPLE:= planexec_env/domains/delivery/examples/running_example.pddl
 
-.PHONY: run test bench docs clean
+.PHONY: run test lint bench docs clean
 
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
@@ -27,6 +27,9 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q -p no:cacheprovider
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check planexec_env baselines policies training tests benchmarks
 
 bench: $(STAMP)
 	$(PY) benchmarks/planning.py

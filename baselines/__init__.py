@@ -66,9 +66,28 @@ def spec(name: str) -> BaselineSpec:
 
 def make(name: str, env, **kwargs):
     """A baseline policy bound to ``env``: a DispatchEnv, or one wrapped (``gym.make``); the
-    policy reads the DispatchEnv itself (its executor, WAIT, REPAIR, action_masks)."""
-    return spec(name).policy(getattr(env, "unwrapped", env), **kwargs)
+    policy reads the DispatchEnv itself (its executor, WAIT, REPAIR, action_masks).
+
+    A baseline that brings its own repairer (``spec(name).repairer``: CLMA, SPMA, the
+    repairing tree, the situated replanners) installs it on the env, with the env's planner
+    and time limit, unless the env already has one of that name: ``make("clma", env)`` never
+    runs RP with the env's default replanner instead."""
+    base = getattr(env, "unwrapped", env)
+    baseline = spec(name)
+    if baseline.repairer is not None:
+        install_repairer(baseline, base)
+    return baseline.policy(base, **kwargs)
+
+
+def install_repairer(baseline: BaselineSpec, env) -> None:
+    """Puts ``baseline``'s repairer on the DispatchEnv ``env`` (and on its current episode)."""
+    wanted = baseline.repairer(planner=env.planner, time_limit=env.plan_time_limit)
+    if getattr(env.repairer, "name", None) == wanted.name:
+        return
+    env.repairer = wanted
+    if env.executor is not None:
+        env.executor.repairer = wanted
 
 
 __all__ = ["BASELINES", "BaselineSpec", "MaxProbabilityPolicy", "PlanOrderPolicy",
-           "SituatedReplanRepairer", "make", "spec"]
+           "SituatedReplanRepairer", "install_repairer", "make", "spec"]

@@ -4,9 +4,11 @@
   adaptable POP from the current belief; dispatch the first node of the order with maximum Q
   (WAIT when it is an action end or cannot start yet); REPAIR only when no valid order exists
   (an executed time has violated the plan's temporal constraints, or the search finds none).
-  A failed action's nodes are pending again, so RO retries it when that is the best order. Ties between orders of equal Q go to the order whose
-  nodes come first by their expected times now (``Executor.tie_rank``). Orders are searched without skipping pending predecessors (the env's mask requires them
-  done); nodes that are not needed are still left out, as the paper's switch_on example.
+  A failed action's nodes are pending again, so RO retries it when that is the best order. Ties
+  between orders of equal Q go to the order whose nodes come first by their expected times now
+  (``Executor.tie_rank``). Orders are searched without skipping pending predecessors (the env's mask
+  requires them done); nodes that are not needed are still left out, as the paper's switch_on
+  example.
 - :class:`PlanOrderPolicy` (RP): execute the partially-ordered plan with its causal links:
   dispatch a node once its plan predecessors are done and its planned time has come; REPAIR on
   any replanning trigger (an action failed, the next action's conditions are false, a temporal

@@ -8,8 +8,8 @@ LPG-td (compact plans; the plan cache makes reruns cheap). For each: nodes, vali
 (Algorithm 1, stopped after ``--enum-seconds``: then a lower bound), the time to build the
 adaptable POP (PlanGraph + causal edges removed + compiled for extraction), the time to
 enumerate, and the time of the max-probability decision (best-first) from the initial state
-with exact beliefs and with noisy ones (every machine believed on with probability 0.3; stopped after ``--enum-seconds``).
-Writes orders.csv and two PNG plots; prints a table by plan size.
+with exact beliefs and with noisy ones (every machine believed on with probability 0.3; stopped
+after ``--enum-seconds``). Writes orders.csv and two PNG plots; prints a table by plan size.
 """
 
 from __future__ import annotations

@@ -6,9 +6,9 @@ both can load, with a uniformly random valid action in each.
 pddlgymnasium pins gymnasium 0.29, which conflicts with ours, so it runs in its own venv
 (``benchmarks/.pddlgym-venv``, created with ``pip install pddlgymnasium`` on first use) and
 reports its steps/s; planexec runs here on the same domain and problem files (problem 0 of
-PDDLGym's ordering). Only ``env.step`` is timed on both sides, not action sampling or reset; planexec's compiled
-kernels are loaded by untimed steps first.
-A planexec step dispatches a plan node (or WAIT); a PDDLGym step applies a ground operator.
+PDDLGym's ordering). Only ``env.step`` is timed on both sides, not action sampling or reset;
+planexec's compiled kernels are loaded by untimed steps first. A planexec step dispatches a plan
+node (or WAIT); a PDDLGym step applies a ground operator.
 """
 
 from __future__ import annotations
@@ -50,7 +50,9 @@ while done_steps < steps:
         done_steps += 1
         if done:
             break
-print(json.dumps({"problem": problem, "domain": env.domain.domain_fname if hasattr(env.domain, "domain_fname") else None, "steps": done_steps, "rate": done_steps / spent}))
+domain = env.domain.domain_fname if hasattr(env.domain, "domain_fname") else None
+print(json.dumps({"problem": problem, "domain": domain, "steps": done_steps,
+                  "rate": done_steps / spent}))
 """
 
 

@@ -97,9 +97,9 @@ def plan_vectors(status, tables, padded, values, num_const, d_pop, d_plan, q, fl
     """Fills, per node: ``q`` (joint belief of its conditions, 0 where a numeric condition
     is false or ``general_false`` is set) and the rows of ``flags`` (:data:`FLAG_ROWS`):
     ``due``/``due_plan`` (pending start/instant whose adaptable-POP / plan predecessors have
-    happened: an executing action's start counts), ``mask`` (due, temporally startable now, ``q > threshold``; not yet the
-    running-action exclusions) and ``false_due`` (due in the plan, its time come,
-    ``q <= threshold``: trigger 2). ``tables`` is :func:`plan_tables`.
+    happened: an executing action's start counts), ``mask`` (due, temporally startable now, ``q >
+    threshold``; not yet the running-action exclusions) and ``false_due`` (due in the plan, its time
+    come, ``q <= threshold``: trigger 2). ``tables`` is :func:`plan_tables`.
 
     Returns ``(next_start, late, any_false)``: the earliest future start of a due node
     (relative time, inf if none), whether a pending node's latest start has passed, and

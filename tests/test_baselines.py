@@ -92,3 +92,23 @@ def test_ro_retries_failed_actions_while_rp_replans_on_each_failure():
                     assert info["replans"] == 0
                 assert set(info["replan_causes"]) <= {"action_failed"}
     assert failures["ro"] > 0 and failures["rp"] > 0  # the scenario did exercise failures
+
+
+@pytest.mark.parametrize("name, repairer", [("clma", "clma"), ("spma", "spma"),
+                                            ("repair_tree", "repair_tree"),
+                                            ("rp_situated", "situated")])
+def test_make_installs_the_baselines_repairer(name, repairer):
+    """``baselines.make`` never runs RP with the env's default replanner in a repairing
+    baseline's place: it installs the baseline's repairer (once)."""
+    import baselines
+    from planexec_env.envs import make_dispatch_env
+
+    env = make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), stochastic=None)
+    assert env.repairer.name == "replan"
+    baselines.make(name, env)
+    installed = env.repairer
+    assert installed.name == repairer
+    baselines.make(name, env)
+    assert env.repairer is installed
+    baselines.make("rp", env)  # RP keeps whatever repairer the env has
+    assert env.repairer is installed

@@ -1,4 +1,5 @@
-"""The documentation: the mkdocs site builds with --strict, and README.md stays a short front page."""
+"""The documentation: the mkdocs site builds with --strict, and README.md stays a short front
+page."""
 
 from __future__ import annotations
 

@@ -181,7 +181,7 @@ def test_estimation_model_choice_hand_worked(rover):
     assert window_features(mv, regressed[3], plan[:3], 4)[2] == 3
     length, depth, estimate, trace = model.choose(mv, plan, 0, 1.0, regressed)
     assert (length, depth) == (2, 6) and estimate == pytest.approx(0.729)
-    assert [(l, d) for l, d, _ in trace] == [(2, 3), (2, 4), (2, 5), (2, 6), (2, 7), (3, 4),
+    assert [(n, d) for n, d, _ in trace] == [(2, 3), (2, 4), (2, 5), (2, 6), (2, 7), (3, 4),
                                              (3, 5), (3, 6), (4, 5), (4, 6), (5, 6)]
     assert trace[4][2] == pytest.approx(2.187)
 

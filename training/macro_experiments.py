@@ -1,6 +1,6 @@
 """Paper 002's experiment in our setting: repair cases on numeric domains (ZenoTravel,
-DriverLog with fuel, Satellite, Rovers, Depots), solved by CLMA, SPMA, LPG-ADAPT and replanning from scratch; IPC scores
-(Table 1) and the cpu-time distribution (Figure 2).
+DriverLog with fuel, Satellite, Rovers, Depots), solved by CLMA, SPMA, LPG-ADAPT and replanning from
+scratch; IPC scores (Table 1) and the cpu-time distribution (Figure 2).
 
 A case: a generated instance (sizes growing with the instance number), its plan (Kairos), and
 a perturbation of up to 3 initial facts or resources and up to 3 goals (each domain

@@ -139,7 +139,8 @@ def run_case(case: FaultCase, method: str, planner: str = "kairos",
     solved = bool(info["success"]) and injected
     return {**asdict(case), "method": method, "solved": solved,
             "gat": round(info["gat"] - case.fail_time, 3) if solved else None,
-            "replans": info["replans"], "planner_time": round(env.unwrapped.timings()["repair_time"], 3),
+            "replans": info["replans"],
+            "planner_time": round(env.unwrapped.timings()["repair_time"], 3),
             "failure_reason": "" if solved else (info["failure_reason"] or
                                                  "goal reached before the failure"),
             "wall_time": round(time.perf_counter() - t0, 3)}

@@ -145,13 +145,13 @@ class DispatchEnv(gym.Env):
     counted in ``info["clock_limited"]``); repairer: what REPAIR calls (default:
     replan with the same planner); max_nodes, max_props, max_fluents, max_deadlines, robots,
     schemas: observation sizes and the schema one-hot's order (default: from the tasks; pass
-    another env's ``layout_kwargs()`` so that one policy serves both); threshold: the mask's belief threshold;
-    reward: a RewardConfig; max_steps, time_limit: truncation; render_mode: "ansi" or
-    "rgb_array"; repair_when: "always" (default) or "needed" (see Action Space);
-    symbolic_info: put the SymbolicView in ``info`` (False for learners: vectorised envs copy
-    or pickle every info, and the view holds the whole executor); dynamic: predicates to keep
-    in the compiled task although no action changes them (faults injected during an episode,
-    e.g. ``machine_broken`` in paper 001's experiments).
+    another env's ``layout_kwargs()`` so that one policy serves both); threshold: the mask's belief
+    threshold; reward: a RewardConfig; max_steps, time_limit: truncation; render_mode: "ansi" or
+    "rgb_array"; repair_when: "always" (default) or "needed" (see Action Space); symbolic_info: put
+    the SymbolicView in ``info`` (False for learners: vectorised envs copy or pickle every info, and
+    the view holds the whole executor); dynamic: predicates to keep in the compiled task although no
+    action changes them (faults injected during an episode, e.g. ``machine_broken`` in paper 001's
+    experiments).
     """
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}

@@ -4,8 +4,9 @@ RLlib's action-masking RL modules (``ActionMaskingTorchRLModule`` in RLlib's exa
 each agent's observation as ``{"observations": Box, "action_mask": Box}``.
 :class:`RLlibObservations` is a PettingZoo ParallelEnv wrapper that serves exactly that: the
 agent's Dict observation flattened to one float32 vector (``gymnasium.spaces.flatten``, a
-fixed order) and the mask as int8 0/1 (as PettingZoo's tests sample it). It needs no Ray; :func:`rllib_env` wraps it in
-RLlib's ``ParallelPettingZooEnv`` and :func:`register` makes it a named RLlib env::
+fixed order) and the mask as int8 0/1 (as PettingZoo's tests sample it). It needs no Ray;
+:func:`rllib_env` wraps it in RLlib's ``ParallelPettingZooEnv`` and :func:`register` makes it a
+named RLlib env::
 
     from planexec_env.envs.rllib import register
     register()                                  # "planexec_delivery"

@@ -152,7 +152,8 @@ def situated_problem(task: Task, props: int, values: np.ndarray,
 
     ``tils`` are the task's TILs still to come, absolute; ``executing`` the action occurrences
     that have started and not ended. ``extra_actions``/``extra_init`` let bail-out generators
-    add their actions, facts, 0-ary predicates and goals. Returns the PDDL texts, the origin and the plan context.
+    add their actions, facts, 0-ary predicates and goals. Returns the PDDL texts, the origin and the
+    plan context.
     """
     origin = now + max(0.0, delay)
     values = np.array(values, dtype=np.float64, copy=True)

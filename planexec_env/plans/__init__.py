@@ -6,5 +6,5 @@ from .orders import (BestOrder, Order, OrderProblem, OrderSet, OrderState, argma
 from .stn import STN, floyd_warshall
 
 __all__ = ["BestOrder", "CAUSAL", "DURATION", "Edge", "INTERFERENCE", "Order", "OrderProblem",
-           "OrderSet", "OrderState", "PlanContext", "PlanGraph", "STN", "argmax_order", "best_order",
-           "build_plan_graph", "floyd_warshall", "generate_plans"]
+           "OrderSet", "OrderState", "PlanContext", "PlanGraph", "STN", "argmax_order",
+           "best_order", "build_plan_graph", "floyd_warshall", "generate_plans"]

@@ -21,7 +21,8 @@ action), and edges ``lb <= t(v) - t(u) <= ub`` labelled
 
 Zero lower bounds of causal and interference edges become ``epsilon``; upper bounds are
 ``inf``. Support by the initial state is the exception: it holds from time 0, so its edge from
-the plan start is ``[0, inf]`` (planners start actions at 0.000). The adaptable POP (:meth:`PlanGraph.adaptable`) is the same graph without causal edges.
+the plan start is ``[0, inf]`` (planners start actions at 0.000). The adaptable POP
+(:meth:`PlanGraph.adaptable`) is the same graph without causal edges.
 """
 
 from __future__ import annotations

@@ -266,7 +266,7 @@ def compile_problem(problem, *, domain_file: str = "", problem_file: str = "",
     def split(lits):
         pos = [pidx[a] for k, a in lits if k == "pos"]
         neg = [pidx[a] for k, a in lits if k == "neg"]
-        num = tuple((c, remap(l), remap(r)) for k, (c, l, r) in
+        num = tuple((c, remap(left), remap(right)) for k, (c, left, right) in
                     ((k, a) for k, a in lits if k == "num"))
         return index_array(pos), index_array(neg), num
 

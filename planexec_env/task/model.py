@@ -90,8 +90,8 @@ class SnapAction:
 
     def applicable(self, props: int, values: Sequence[float]) -> bool:
         """Whether the conditions hold in a state given as a proposition bitset and values."""
-        return (props & self.pre_pos_bits) == self.pre_pos_bits and not (props & self.pre_neg_bits) \
-            and all(holds(c, values) for c in self.num_pre)
+        return (props & self.pre_pos_bits) == self.pre_pos_bits \
+            and not (props & self.pre_neg_bits) and all(holds(c, values) for c in self.num_pre)
 
     def apply_props(self, props: int) -> int:
         """The proposition bitset after the effects (delete before add, as in PDDL2.1)."""
