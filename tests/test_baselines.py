@@ -100,9 +100,6 @@ def test_ro_retries_failed_actions_while_rp_replans_on_each_failure():
 def test_make_installs_the_baselines_repairer(name, repairer):
     """``baselines.make`` never runs RP with the env's default replanner in a repairing
     baseline's place: it installs the baseline's repairer (once)."""
-    import baselines
-    from planexec_env.envs import make_dispatch_env
-
     env = make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), stochastic=None)
     assert env.repairer.name == "replan"
     baselines.make(name, env)
