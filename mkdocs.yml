@@ -30,6 +30,7 @@ nav:
   - The compiled Task: task.md
   - Architecture: architecture.md
   - Tests: tests.md
+  - Contributing: contributing.md
 
 # every link and anchor checked: with strict, a broken one fails the build
 validation:

@@ -106,7 +106,7 @@ class PlanOrderPolicy:
         """The first node the plan (causal links included) says is due now, else WAIT."""
         mask = env.action_masks()
         now = ex.relative_now()
-        due = ex._due_vector(plan=True)
+        due = ex.due_vector(plan=True)
         earliest = -ex.plan_stn.d[:, 0]
         for node in np.flatnonzero(due & (earliest <= now + TOLERANCE)):
             if node < env.WAIT and mask[node]:

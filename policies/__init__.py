@@ -1,20 +1,49 @@
-"""The Policy protocol (DESIGN.md): ``act(obs, info) -> action``, acting only through env.step.
+"""What the evaluation runner calls on a policy: ``reset()`` before each episode and
+``act(obs, info) -> action`` each step, acting only through ``env.step``.
 
 Scripted baselines read ``info["symbolic"]`` (plan graph, belief, executor); learned policies
-read ``obs``.
+read ``obs``. A policy that serves every agent of a :class:`DispatchParallelEnv` at once (a
+parameter-shared multi-agent model) is a :class:`ParallelPolicy`. A policy loaded from a file
+(:func:`load`) is a :class:`LoadedPolicy`: it says which env it needs and is bound to one.
 """
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import Any, Dict, Protocol, runtime_checkable
 
 
+@runtime_checkable
 class Policy(Protocol):
+    """A dispatcher over a DispatchEnv (``baselines.make(name, env)`` returns one)."""
+
     name: str
 
     def reset(self) -> None: ...
 
     def act(self, obs: Any, info: dict) -> int: ...
+
+
+@runtime_checkable
+class ParallelPolicy(Protocol):
+    """A dispatcher for all agents of a DispatchParallelEnv; ``multi_agent`` is True."""
+
+    multi_agent: bool
+
+    def reset(self) -> None: ...
+
+    def act_parallel(self, observations: Dict[str, Any]) -> Dict[str, int]: ...
+
+
+@runtime_checkable
+class LoadedPolicy(Protocol):
+    """A policy from a file: ``env_kwargs`` are the env settings it was trained with (build the
+    env it runs in with them), ``multi_agent`` whether it needs the parallel env, and
+    ``bind(env)`` returns it bound to that env (a :class:`Policy`)."""
+
+    env_kwargs: Dict[str, Any]
+    multi_agent: bool
+
+    def bind(self, env) -> Policy: ...
 
 
 def load(path):
@@ -24,4 +53,4 @@ def load(path):
     return _load(path)
 
 
-__all__ = ["Policy", "load"]
+__all__ = ["LoadedPolicy", "ParallelPolicy", "Policy", "load"]

@@ -109,3 +109,18 @@ def test_make_installs_the_baselines_repairer(name, repairer):
     assert env.repairer is installed
     baselines.make("rp", env)  # RP keeps whatever repairer the env has
     assert env.repairer is installed
+
+
+def test_the_policy_protocols_say_what_the_runner_calls():
+    from policies import LoadedPolicy, ParallelPolicy, Policy
+    from policies.learned import LearnedPolicy
+
+    env = make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), stochastic=None)
+    for name in ("ro", "rp", "clma"):
+        assert isinstance(baselines.make(name, env), Policy)
+    members = {Policy: ("name", "reset", "act"),  # what evaluate.py reaches
+               ParallelPolicy: ("multi_agent", "reset", "act_parallel"),
+               LoadedPolicy: ("env_kwargs", "multi_agent", "bind")}
+    for protocol, names in members.items():
+        assert all(hasattr(protocol, m) or m in protocol.__annotations__ for m in names)
+        assert all(hasattr(LearnedPolicy, m) for m in names), protocol

@@ -301,3 +301,22 @@ def test_wait_is_masked_when_it_could_only_end_the_episode():
     assert info["invalid_action"] and not terminated
     env.step(int(np.flatnonzero(env.action_masks()[:env.WAIT])[0]))
     assert env.executor.world.running and env.action_masks()[env.WAIT] == 1
+
+
+def test_rendering_degrades_gracefully_on_a_domain_without_waypoints():
+    """The doors domain (tests/data/concurrency) has rooms and doors, no waypoints or
+    machines: both render modes still draw (the map panel without a layout)."""
+    from pathlib import Path
+
+    from planexec_env.envs.dispatch import DispatchEnv
+
+    data = Path(__file__).parent / "data" / "concurrency"
+    for mode in ("ansi", "rgb_array"):
+        env = DispatchEnv([("doors", str(data / "domain.pddl"), str(data / "problem.pddl"))],
+                          stochastic=None, render_mode=mode)
+        env.reset(seed=0)
+        frame = env.render()
+        if mode == "ansi":
+            assert "hold-door" in frame
+        else:
+            assert frame.ndim == 3 and frame.shape[2] == 3 and frame.std() > 0

@@ -151,7 +151,9 @@ class DispatchEnv(gym.Env):
     the SymbolicView in ``info`` (False for learners: vectorised envs copy or pickle every info, and
     the view holds the whole executor); dynamic: predicates to keep in the compiled task although no
     action changes them (faults injected during an episode, e.g. ``machine_broken`` in paper 001's
-    experiments).
+    experiments); owner_type: the PDDL type whose objects own actions (an action's owner is its
+    first argument; the observation's owner one-hot and the multi-agent env's agents), ``robot``
+    by default.
     """
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
@@ -169,7 +171,7 @@ class DispatchEnv(gym.Env):
                  reward: Optional[RewardConfig] = None, max_steps: int = 2000,
                  time_limit: float = 5000.0, render_mode: Optional[str] = None,
                  repair_when: str = "always", symbolic_info: bool = True,
-                 dynamic: Sequence[str] = ()):
+                 dynamic: Sequence[str] = (), owner_type: str = "robot"):
         if not tasks and generator is None:
             raise ValueError("give tasks=[(name, domain, problem), ...] or a generator")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -211,8 +213,8 @@ class DispatchEnv(gym.Env):
         # read and checked once, here: a bad model fails at make, not at reset
         self._stochastic_source = StochasticModel.resolve(
             stochastic, {a.schema for t in samples for a in t.actions})
-        self._robot_type = "robot"
-        robots_seen = max((len(t.objects_of_type(self._robot_type)) for t in samples), default=0)
+        self.owner_type = owner_type
+        robots_seen = max((len(t.objects_of_type(owner_type)) for t in samples), default=0)
         plan_nodes = 1 + 2 * max((len(self._initial_plan(t).steps) for t in samples), default=1)
         self.layout = ObservationLayout(
             max_nodes=max_nodes or max(64, 2 * plan_nodes),
@@ -409,7 +411,7 @@ class DispatchEnv(gym.Env):
 
     def _owners_and_schemas(self):
         g = self.executor.graph
-        robots = self.task.objects_of_type(self._robot_type)
+        robots = self.task.objects_of_type(self.owner_type)
         index = {r: i for i, r in enumerate(robots)}
         self._owners, self._schema_ids = [-1], [-1]
         for n in range(1, g.num_nodes):

@@ -51,17 +51,17 @@ class DispatchParallelEnv(ParallelEnv):
     metadata = {"render_modes": ["ansi", "rgb_array"], "name": "planexec_dispatch_v0",
                 "is_parallelizable": True}
 
-    def __init__(self, *args, robot_type: str = "robot", **kwargs):
-        self._env = DispatchEnv(*args, **kwargs)
+    def __init__(self, *args, owner_type: str = "robot", **kwargs):
+        self._env = DispatchEnv(*args, owner_type=owner_type, **kwargs)
         self.render_mode = self._env.render_mode
         samples = list(self._env._task_cache.values())
-        names = [tuple(t.objects_of_type(robot_type)) for t in samples]
+        names = [tuple(t.objects_of_type(owner_type)) for t in samples]
         if len(set(names)) == 1 and names[0]:
             self.possible_agents = list(names[0])
         else:  # tasks with other robot names: generic agent names by object order
             self.possible_agents = [f"robot_{i}" for i in range(self._env.layout.robots)]
         self.agents: List[str] = []
-        self._robot_type = robot_type
+        self._robot_type = owner_type
         n = self._env.max_nodes
         inner = dict(self._env.observation_space.spaces)
         inner["owned"] = spaces.Box(0.0, 1.0, (n,), np.float32)

@@ -296,18 +296,20 @@ class Executor:
         """Joint belief of a node's conditions (0 when a numeric condition is false)."""
         return float(self.probabilities()[node])
 
-    def _due_vector(self, plan: bool = False) -> np.ndarray:
+    def due_vector(self, plan: bool = False) -> np.ndarray:
+        """Which nodes are due (bool over the graph's nodes; not a copy): in the adaptable POP, or
+        with ``plan`` in the plan with its causal links (see :meth:`due`, :meth:`due_in_plan`)."""
         self._vectors()
         return self._due_plan if plan else self._due
 
     def due(self, node: int) -> bool:
-        """Pending start/instant node whose adaptable-POP predecessors are done."""
-        return bool(self._due_vector()[node])
+        """Pending start/instant node whose adaptable-POP predecessors have happened."""
+        return bool(self.due_vector()[node])
 
     def due_in_plan(self, node: int) -> bool:
         """Pending start/instant node whose predecessors in the plan (causal links included)
         are done: the node the plan says to execute next."""
-        return bool(self._due_vector(plan=True)[node])
+        return bool(self.due_vector(plan=True)[node])
 
     def mask(self, copy: bool = True) -> np.ndarray:
         """Which nodes may be dispatched now (bool over the graph's nodes); ``copy=False``
