@@ -130,7 +130,8 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
             continue
         if result.status == kairos.Status.UNSOLVABLE and not run["over"]:
             break
-        if time.monotonic() >= deadline:
+        if time.monotonic() >= deadline and k < len(presets) - 1:
+            clock_limited = True  # the presets left were not tried: the clock decided
             break
     steps = None
     if plan is not None:
