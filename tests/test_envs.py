@@ -320,3 +320,15 @@ def test_rendering_degrades_gracefully_on_a_domain_without_waypoints():
             assert "hold-door" in frame
         else:
             assert frame.ndim == 3 and frame.shape[2] == 3 and frame.std() > 0
+
+
+def test_gym_make_keeps_the_passive_env_checker():
+    from gymnasium.wrappers import PassiveEnvChecker
+
+    env = gym.make("planexec/Dispatch-v0", domain=str(DOMAIN_FILE), problem=str(RUNNING_EXAMPLE),
+                   stochastic=None)
+    wrappers = []
+    while hasattr(env, "env"):
+        wrappers.append(type(env))
+        env = env.env
+    assert PassiveEnvChecker in wrappers

@@ -55,12 +55,12 @@ def make_dispatch_env(domain: str, problem: str, stochastic: Optional[str] = Non
 def register_envs() -> None:
     from gymnasium.envs.registration import register, registry
 
+    # gymnasium's passive env checker stays on (it checks the spaces and the first reset and
+    # step); the entry points are factories: Delivery-v0 resolves the suite and its tasks
     if "planexec/Delivery-v0" not in registry:
-        register(id="planexec/Delivery-v0", entry_point="planexec_env.envs:make_delivery_env",
-                 disable_env_checker=True)
+        register(id="planexec/Delivery-v0", entry_point="planexec_env.envs:make_delivery_env")
     if "planexec/Dispatch-v0" not in registry:
-        register(id="planexec/Dispatch-v0", entry_point="planexec_env.envs:make_dispatch_env",
-                 disable_env_checker=True)
+        register(id="planexec/Dispatch-v0", entry_point="planexec_env.envs:make_dispatch_env")
     try:  # PettingZoo's registry exists from 1.27 on
         from pettingzoo import aec_registry, parallel_registry
         from pettingzoo import register as pz_register
