@@ -167,3 +167,17 @@ def test_plan_cache_hit_and_disk_round_trip(example_task, tmp_path):
 def test_unknown_planner():
     with pytest.raises(ValueError, match="unknown planner"):
         plan_task(load_task(DOMAIN_FILE, RUNNING_EXAMPLE), "popf")
+
+
+def test_a_preset_is_bounded_by_expanded_states_not_by_the_clock(example_task):
+    """A preset whose plan comes after its bound does not count; with no preset left the call
+    fails deterministically ("no plan within the bounds", not clock-limited), and a generous
+    bound gives the plan, the same in two calls."""
+    tight = plan_task(example_task, KairosPlanner(search=[("goals", 1)]), 30.0,
+                      cache=PlanCache())
+    assert tight.status is PlanStatus.TIMEOUT and not tight.clock_limited
+    assert "expansion bounds" in tight.reason and "goals: over its bound" in tight.reason
+    loose = [plan_task(example_task, KairosPlanner(search=[("goals", 5000)]), 30.0,
+                       cache=PlanCache()) for _ in range(2)]
+    assert all(r.solved and not r.clock_limited for r in loose)
+    assert loose[0].plan == loose[1].plan

@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..planning import PlanCache, plan_task
+from ..planning import PlanCache, PlannerResult, plan_task
 from ..sim import EXECUTING, Executor, GroundModel, ReplanRepairer, StochasticModel
 from ..task import Task, load_task
 from .observation import ObservationLayout, build_observation
@@ -215,7 +215,8 @@ class DispatchEnv(gym.Env):
             stochastic, {a.schema for t in samples for a in t.actions})
         self.owner_type = owner_type
         robots_seen = max((len(t.objects_of_type(owner_type)) for t in samples), default=0)
-        plan_nodes = 1 + 2 * max((len(self._initial_plan(t).steps) for t in samples), default=1)
+        plan_nodes = 1 + 2 * max((len(self._initial_plan(t).plan.steps) for t in samples),
+                                 default=1)
         self.layout = ObservationLayout(
             max_nodes=max_nodes or max(64, 2 * plan_nodes),
             max_props=max_props or max(t.num_props for t in samples),
@@ -251,13 +252,13 @@ class DispatchEnv(gym.Env):
             self._models[task.content_hash] = GroundModel(task, self._stochastic_source)
         return self._models[task.content_hash]
 
-    def _initial_plan(self, task: Task):
-        result = plan_task(task, self.planner, self.plan_time_limit)  # the on-disk plan cache
-        self._initial_clock_limited = int(result.clock_limited)
+    def _initial_plan(self, task: Task) -> PlannerResult:
+        """The planner's solved result for ``task`` (through the on-disk plan cache)."""
+        result = plan_task(task, self.planner, self.plan_time_limit)
         if not result.solved:
             raise RuntimeError(f"task {task.name}: the planner found no initial plan "
                                f"({result.status.value}: {result.reason})")
-        return result.plan
+        return result
 
     # --- gymnasium API --------------------------------------------------------------------
 
@@ -278,12 +279,12 @@ class DispatchEnv(gym.Env):
         self.task_name = source[0]
         task = self._load(source[1], source[2])
         self.task = task
-        plan = self._initial_plan(task)
+        initial = self._initial_plan(task)
         self.executor = Executor(task, self._model(task), self.np_random, self.repairer,
                                  threshold=self.threshold)
         self.executor.max_nodes = self.max_nodes  # a repair returns no longer plan
-        self.executor.reset(plan)
-        self.executor.metrics.clock_limited += self._initial_clock_limited
+        self.executor.reset(initial.plan)
+        self.executor.metrics.clock_limited += int(initial.clock_limited)
         if self.executor.graph.num_nodes > self.max_nodes:
             raise ValueError(f"task {self.task_name}: its plan has "
                              f"{self.executor.graph.num_nodes} nodes, more than max_nodes="

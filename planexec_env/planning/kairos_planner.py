@@ -30,6 +30,9 @@ DEFAULT_SEARCH: Tuple[Tuple[str, int], ...] = (
 #: Extra seconds the child gets beyond Kairos' own timeout before it is killed.
 GRACE_SECONDS = 2.0
 
+#: The child's status when no preset answered within its bound and no clock stopped one.
+BOUNDS_EXHAUSTED = "BOUNDS_EXHAUSTED"
+
 Preset = Union[str, Tuple[str, int], Sequence]
 
 
@@ -138,19 +141,20 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
         steps = [(s.time, s.name, list(s.args), s.duration if plan.temporal else None)
                  for s in plan.steps]
     status = "SOLVED" if plan is not None else result.status.name
-    if plan is None and status in ("SOLVED", "CANCELLED"):
-        status = "NO_PLAN_FOUND" if not clock_limited else "TIMEOUT"
+    if plan is None and not clock_limited and status != "UNSOLVABLE":
+        status = BOUNDS_EXHAUSTED
+    elif plan is None and status in ("SOLVED", "CANCELLED"):  # stopped, the clock deciding
+        status = "TIMEOUT"
     # Kairos' diagnostics after a clock stop carry state counts and seconds: left out, so
     # that the reason stays a function of the inputs where the answer is
     notes = [] if clock_limited else [str(d) for d in result.diagnostics]
     return {"status": status, "search": preset, "clock_limited": clock_limited,
-            "reason": "; ".join(tried + notes)[:500],
-            "steps": steps, "exhausted_bounds": plan is None and not clock_limited
-            and status != "UNSOLVABLE"}
+            "reason": "; ".join(tried + notes)[:500], "steps": steps}
 
 
 _STATUS = {
     "SOLVED": PlanStatus.SOLVED,
+    BOUNDS_EXHAUSTED: PlanStatus.TIMEOUT,  # "no plan found", as a timeout, but deterministic
     "UNSOLVABLE": PlanStatus.UNSOLVABLE,
     "NO_PLAN_FOUND": PlanStatus.UNSOLVABLE,
     "TIMEOUT": PlanStatus.TIMEOUT,
@@ -248,7 +252,7 @@ class KairosPlanner:
         status = _STATUS.get(data["status"], PlanStatus.CRASH)
         reason = {PlanStatus.TIMEOUT: f"no plan within {time_limit:g} s",
                   PlanStatus.UNSOLVABLE: "kairos: no plan exists"}.get(status, "")
-        if data.get("exhausted_bounds"):
-            status, reason = PlanStatus.TIMEOUT, "no plan within the presets' expansion bounds"
+        if data["status"] == BOUNDS_EXHAUSTED:
+            reason = "no plan within the presets' expansion bounds"
         reason = f"{reason or 'kairos: ' + data['status'].lower()} ({data['reason']})"
         return PlannerResult(status, None, reason=reason, clock_limited=clock, **base)

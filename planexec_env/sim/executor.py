@@ -18,10 +18,9 @@ raised since the plan was installed):
 
 Times: the clock and the plan graph's times are floats at the planners' millisecond
 resolution; two times are compared with the one tolerance ``planning.plan.TIME_TOLERANCE``
-(1e-6), never
-with raw equality. PDDL2.1 needs mutex happenings at least ``epsilon`` apart, so a node whose
-action interferes with a happening less than ``epsilon`` ago waits until then (the order
-extractor and the mask may reorder the plan; what runs stays a valid PDDL2.1 plan).
+(1e-6), never with raw equality. PDDL2.1 needs mutex happenings at least ``epsilon`` apart,
+so a node whose action interferes with a happening less than ``epsilon`` ago waits until then
+(the order extractor and the mask may reorder the plan; what runs stays a valid PDDL2.1 plan).
 """
 
 from __future__ import annotations
@@ -308,7 +307,7 @@ class Executor:
 
     def due_in_plan(self, node: int) -> bool:
         """Pending start/instant node whose predecessors in the plan (causal links included)
-        are done: the node the plan says to execute next."""
+        have happened: the node the plan says to execute next."""
         return bool(self.due_vector(plan=True)[node])
 
     def mask(self, copy: bool = True) -> np.ndarray:
