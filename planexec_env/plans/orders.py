@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
+from numba import njit
 
 from ..task.expressions import holds
 from ..task.model import bits_of as _bits_of
@@ -86,8 +87,12 @@ class OrderProblem:
     prop_watchers: Dict[int, int] = field(init=False)
     fluent_watchers: Dict[int, int] = field(init=False)
     writes: List[Tuple[int, ...]] = field(init=False)
+    #: landmark propositions by search root (:meth:`OrderSearch.landmarks`), for the next
+    #: decision from the same state
+    landmark_cache: Dict[tuple, int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
+        self.landmark_cache = {}
         n = len(self.kinds)
         if self.num_pre is None:
             self.num_pre = [()] * n
@@ -209,19 +214,22 @@ class _Node:
     """A search node of ORDERNODES: F, O, S, Q and the incremental network over F.
 
     ``rho`` is a Python list (scalar access is faster than numpy's), with the bitsets of the
-    propositions whose belief is exactly 1 (``one``) and exactly 0 (``zero``).
+    propositions whose belief is exactly 1 (``one``) and exactly 0 (``zero``). ``paid``: the
+    propositions some node of F had a condition on while their belief was uncertain (F paid
+    a factor strictly between 0 and 1 for them), for the landmark part of the bound.
     """
 
     __slots__ = ("seq", "open", "props", "rho", "one", "zero", "values", "pending", "q", "d",
-                 "slot", "valid", "recheck")
+                 "slot", "valid", "recheck", "paid")
 
     def __init__(self, seq, open_, props, rho, one, zero, values, pending, q, d, slot,
-                 valid=None, recheck=0):
+                 valid=None, recheck=0, paid=0):
         self.seq, self.open, self.props, self.rho = seq, open_, props, rho
         self.one, self.zero, self.values, self.pending = one, zero, values, pending
         self.q, self.d, self.slot = q, d, slot
         self.valid = valid      # the parent's VALIDNODES as {node: q}, None at the root
         self.recheck = recheck  # nodes whose validity may differ from the parent's
+        self.paid = paid
 
 
 class OrderSearch:
@@ -277,6 +285,8 @@ class OrderSearch:
         self.del_list = [idx.tolist() for idx in problem.del_idx]
         self.is_end = [k == END for k in problem.kinds]
         self._relevant = None  # the relaxation's tables, built on first use
+        self._landmarks: Optional[int] = None  # landmark propositions, found on first use
+        self._users_by_sign = None
 
     # --- admissible bound for best_order --------------------------------------------------
 
@@ -325,17 +335,140 @@ class OrderSearch:
         """An upper bound on the probability any completion of ``node`` can still multiply in
         (1 when nothing is uncertain, 0 when the goal is unreachable even relaxed).
 
+        Why it is admissible: every factor of Q is ``rho(p)`` or ``1 - rho(p)`` of one
+        proposition ``p``, so the cost ``-log Q`` of an order is the sum over propositions
+        of the cost paid on each. Split the propositions into the landmark ones of
+        :meth:`landmarks` and the rest: a lower bound on the cost any completion pays on the
+        first (:meth:`landmark_cost`) plus one on the cost it pays on the rest (LM-cut with
+        the landmark propositions free, :meth:`_lmcut_cost`) is a lower bound on the total
+        (cost partitioning), and ``exp(-bound)`` bounds Q from above.
+        """
+        landmarks = self.landmarks()
+        cost = self.landmark_cost(node)
+        if cost == math.inf:
+            return 0.0
+        cost += self._lmcut_cost(node, landmarks)
+        return 0.0 if cost == math.inf else math.exp(-cost)
+
+    # --- landmarks of uncertain propositions ---------------------------------------------
+
+    def landmarks(self) -> int:
+        """The uncertain propositions every valid order from the current state must pay for,
+        as a bitset: every such order executes a node with a condition on ``p`` while
+        ``rho(p)`` is strictly between 0 and 1 (a "paying" node).
+
+        Proof per proposition ``p`` (:func:`_h2_goal_reachable`): in a copy of the task a
+        new fact ``K`` ("p is certain") is added by every node with an effect on ``p`` and
+        required by every node with a condition on ``p``. An order that pays nothing for
+        ``p`` executes its nodes with conditions on ``p`` only after ``p`` became certain, so
+        it is an order of the copy too. The copy is over-approximated: temporal and numeric
+        constraints, skipping, the once-only use of nodes and the goal's "nothing executing"
+        are dropped; while ``p`` is uncertain both condition literals ``p`` and ``not p``
+        hold (both factors are positive). If the goal is not reachable there by h^2 (Haslum
+        & Geffner 2000: no pair of facts a reachable state holds is left out), no valid order
+        avoids paying for ``p``. The answer depends on the state only, and is cached on the
+        problem for the next decision from the same state.
+        """
+        if self._landmarks is None:
+            key = self._landmark_key()
+            cache = self.p.landmark_cache
+            if key not in cache:
+                if len(cache) >= 256:
+                    cache.clear()
+                cache[key] = self._find_landmarks()
+            self._landmarks = cache[key]
+        return self._landmarks
+
+    def _landmark_key(self) -> tuple:
+        root = self._root_beliefs()
+        uncertain = tuple(i for i, x in enumerate(self.state.rho) if 0.0 < x < 1.0)
+        return (self.root_open, self.root_pending, self.state.props, root[0], root[1],
+                uncertain)
+
+    def _root_beliefs(self) -> Tuple[int, int]:
+        """The root's ``one`` and ``zero`` bitsets."""
+        one = zero = 0
+        for i, x in enumerate(self.state.rho):
+            if x == 1.0:
+                one |= 1 << i
+            elif x == 0.0:
+                zero |= 1 << i
+        return one, zero
+
+    def _find_landmarks(self) -> int:
+        """:meth:`landmarks` computed: one h^2 test per uncertain proposition that an open
+        node has a condition on."""
+        p = self.p
+        one, zero = self._root_beliefs()
+        uncertain = ~(one | zero)
+        conditioned = 0
+        for a in _bits_of(self.root_open):
+            conditioned |= (p.pos[a] | p.neg[a]) & uncertain
+        if not conditioned:
+            return 0
+        encoding = _TaskEncoding(self, one, zero)
+        found = 0
+        for prop in _bits_of(conditioned):
+            if not encoding.goal_reachable_without_paying(prop):
+                found |= 1 << prop
+        return found
+
+    def landmark_cost(self, node: _Node) -> float:
+        """A lower bound on the cost ``-log`` of the factors any completion of ``node`` pays
+        on the landmark propositions: for each landmark ``p`` that F has not paid for and that
+        is still uncertain, the cheaper of ``-log rho(p)`` (an open node with condition ``p``)
+        and ``-log(1 - rho(p))`` (one with ``not p``).
+
+        Admissible: every order from the root pays for ``p`` (:meth:`landmarks`); F did not,
+        so the completion does, with one of those factors (without ``psi`` a belief changes
+        only to 0 or 1, so it is still the root's while uncertain). Infinite when no open
+        node could pay: then no completion exists.
+        """
+        landmarks = self.landmarks()
+        due = landmarks & ~node.paid & ~(node.one | node.zero)
+        if not due:
+            return 0.0
+        users = self._condition_users()
+        cost = 0.0
+        for prop in _bits_of(due):
+            best = math.inf
+            if node.open & users[0].get(prop, 0):
+                best = -math.log(node.rho[prop])
+            if node.open & users[1].get(prop, 0):
+                best = min(best, -math.log(1.0 - node.rho[prop]))
+            cost += best
+        return cost
+
+    def _condition_users(self) -> Tuple[Dict[int, int], Dict[int, int]]:
+        """Per proposition, the bitsets of the nodes with condition ``p`` and ``not p``."""
+        if self._users_by_sign is None:
+            pos: Dict[int, int] = {}
+            neg: Dict[int, int] = {}
+            for a in range(1, self.p.num_nodes):
+                for i in self.pos_list[a]:
+                    pos[i] = pos.get(i, 0) | (1 << a)
+                for i in self.neg_list[a]:
+                    neg[i] = neg.get(i, 0) | (1 << a)
+            self._users_by_sign = (pos, neg)
+        return self._users_by_sign
+
+    # --- LM-cut on the delete relaxation -------------------------------------------------
+
+    def _lmcut_cost(self, node: _Node, free: int = 0) -> float:
+        """A lower bound on the cost any completion of ``node`` pays on the uncertain
+        propositions outside ``free`` (a bitset), infinite when the goal is unreachable.
+
         Relaxation: deletes and temporal constraints ignored (an end node still needs its
         start, or its action executing; without skipping, a node needs the nodes ordered
-        before it); a condition literal with belief
-        in (0, 1) may be "assumed" once at cost ``-log rho`` (the real order pays it at least
-        once, and again at every further use before it becomes certain); goal literals hold
-        only in P or by effects. The bound is ``exp(-LM-cut)`` of that relaxed task (Helmert
-        & Domshlak 2009), admissible for the additive costs ``-log q``.
+        before it); a condition literal with belief in (0, 1) may be "assumed" once at cost
+        ``-log rho`` (the real order pays it at least once, and again at every further use
+        before it becomes certain), both literals of a proposition in ``free`` hold at cost 0;
+        goal literals hold only in P or by effects. The bound is LM-cut of that relaxed task
+        (Helmert & Domshlak 2009), admissible for the additive costs ``-log q``.
         """
         if self._relevant is None:
             self._relaxed_setup()
-        rho, one, zero = node.rho, node.one, node.zero
+        one, zero = node.one, node.zero
         init: List[int] = []
         assume: Dict[int, float] = {}
         for i in self._relevant:
@@ -343,11 +476,13 @@ class OrderSearch:
                 init.append(2 * i)
             elif zero >> i & 1:
                 init.append(2 * i + 1)
+            elif free >> i & 1:
+                init.extend((2 * i, 2 * i + 1))
             else:
-                assume[2 * i] = -math.log(rho[i])
-                assume[2 * i + 1] = -math.log(1.0 - rho[i])
+                assume[2 * i] = -math.log(node.rho[i])
+                assume[2 * i + 1] = -math.log(1.0 - node.rho[i])
         if not assume:
-            return 1.0
+            return 0.0
         g = self._goal_base
         for i in self._goal_props:
             init.append(g + 2 * i if node.props >> i & 1 else g + 2 * i + 1)
@@ -356,13 +491,17 @@ class OrderSearch:
         if not self.skip:
             closed = self._all_nodes & ~node.open
             init.extend(self._done_base + b for b in _bits_of(closed))
-        actions = _bits_of(node.open)
+        return self._lmcut(init, assume, _bits_of(node.open))
+
+    def _lmcut(self, init: List[int], assume: Dict[int, float], actions: List[int]) -> float:
+        """LM-cut: repeatedly the h_max goal zone's cut of assumed literals, its cheapest cost
+        added and subtracted from the cut."""
         total = 0.0
         costs = dict(assume)
         for _ in range(len(assume) + 1):
             value, pcf, goal_value, goal_pcf = self._hmax(init, costs, actions)
             if goal_value == math.inf:
-                return 0.0
+                return math.inf
             if goal_value <= 1e-12:
                 break
             # goal zone: facts from which the goal is reached through zero-cost edges
@@ -384,7 +523,7 @@ class OrderSearch:
             total += m
             for lit in cut:
                 costs[lit] -= m
-        return math.exp(-total)
+        return total
 
     def _hmax(self, init: List[int], costs: Dict[int, float], actions: List[int]):
         """h_max by Knuth's generalised Dijkstra; pcf: each fired action's costliest
@@ -554,8 +693,9 @@ class OrderSearch:
             pending &= ~(1 << a)
         if node.valid is None:
             self.valid_nodes(node)
+        paid = node.paid | ((p.pos[a] | p.neg[a]) & ~(node.one | node.zero))
         return _Node(node.seq + (a,), open_, props, rho, one, zero, values, pending,
-                     node.q * q, d, slot, node.valid, recheck)
+                     node.q * q, d, slot, node.valid, recheck, paid)
 
     def _append(self, node: _Node, a: int):
         """Appends ``a`` to F and re-establishes the earliest schedule of F.
@@ -611,6 +751,228 @@ class OrderSearch:
         times[s] = value
         work.append(y)
         return True
+
+
+class _TaskEncoding:
+    """The over-approximated task of :meth:`OrderSearch.landmarks` as arrays for
+    :func:`_h2_goal_reachable`: facts, the open nodes as actions, the initial facts, the goal.
+
+    Facts (only those some condition or the goal reads): condition literals ``p`` and
+    ``not p`` (true while the belief allows them: ``rho > 0`` and ``rho < 1``, both while
+    uncertain), goal literals of P, and per open end node "its action is executing" (added by
+    its start, deleted by itself) and its negation. An effect on ``p`` adds the literals it
+    makes true and deletes the others (delete before add, as the search). An end node whose
+    action has neither started nor can start is left out. A node ``a`` also needs "not
+    executing" of every end node ``b`` the plan orders before it: choosing ``a`` would skip
+    ``b``, which is not valid while ``b``'s action executes (and without skipping ``b`` must be
+    done first).
+    """
+
+    def __init__(self, search: "OrderSearch", one: int, zero: int):
+        p = search.p
+        state = search.state
+        self._ids: Dict[Tuple[int, int], int] = {}
+        ids = self._ids
+        fid = lambda key: ids.setdefault(key, len(ids))  # noqa: E731
+        nodes = [a for a in sorted(_bits_of(search.root_open), key=p.tie_rank.__getitem__)
+                 if p.kinds[a] != END or search.root_pending >> a & 1
+                 or search.root_open >> int(p.partner[a]) & 1]
+        live = 0
+        for a in nodes:
+            live |= 1 << a
+        pre_lists: List[List[int]] = []
+        for a in nodes:
+            pre = [fid((0, i)) for i in search.pos_list[a]]
+            pre += [fid((1, i)) for i in search.neg_list[a]]
+            if p.kinds[a] == END:
+                pre.append(fid((4, a)))
+            pre.append(fid((6, a)))
+            for b in _bits_of(p.pred[a] & live):
+                if p.kinds[b] == END:  # a would skip b: not while b's action executes
+                    pre.append(fid((5, b)))
+            if not search.skip:
+                pre += [fid((7, b)) for b in _bits_of(p.pred[a] & search.root_open)]
+            pre_lists.append(pre)
+        goal = [fid((2, i)) for i in _bits_of(p.goal_pos)]
+        goal += [fid((3, i)) for i in _bits_of(p.goal_neg)]
+        add_lists, del_lists = [], []
+        for a in nodes:
+            adds: List[int] = []
+            dels: List[int] = []
+            added = set(search.add_list[a])
+            for i in search.add_list[a]:
+                adds += [ids[k] for k in ((0, i), (2, i)) if k in ids]
+                dels += [ids[k] for k in ((1, i), (3, i)) if k in ids]
+            for i in search.del_list[a]:
+                if i not in added:
+                    adds += [ids[k] for k in ((1, i), (3, i)) if k in ids]
+                    dels += [ids[k] for k in ((0, i), (2, i)) if k in ids]
+            if p.kinds[a] == START:
+                end = int(p.partner[a])
+                adds += [ids[k] for k in ((4, end),) if k in ids]
+                dels += [ids[k] for k in ((5, end),) if k in ids]
+            elif p.kinds[a] == END:
+                dels.append(ids[(4, a)])  # the action is over: its end cannot happen again
+                adds += [ids[k] for k in ((5, a),) if k in ids]
+            dels.append(ids[(6, a)])  # once only
+            if search.skip:  # the nodes it skips
+                skipped = p.pred[a] & live
+                for b in _bits_of(skipped):
+                    if p.kinds[b] == START:
+                        skipped |= 1 << int(p.partner[b])
+                dels += [ids[k] for k in ((6, b) for b in _bits_of(skipped & live)) if k in ids]
+            else:
+                adds += [ids[k] for k in ((7, a),) if k in ids]
+            add_lists.append(adds)
+            del_lists.append(dels)
+        init = []
+        for (kind, i), f in ids.items():
+            if kind == 0:
+                true = not zero >> i & 1
+            elif kind == 1:
+                true = not one >> i & 1
+            elif kind == 2:
+                true = bool(state.props >> i & 1)
+            elif kind == 3:
+                true = not state.props >> i & 1
+            elif kind == 4:
+                true = bool(search.root_pending >> i & 1)
+            elif kind == 5:
+                true = not search.root_pending >> i & 1
+            else:
+                true = kind == 6
+            if true:
+                init.append(f)
+        self.nodes, self.pre, self.add, self.delete = nodes, pre_lists, add_lists, del_lists
+        self.init = np.array(init, dtype=np.int64)
+        self.goal = np.array(goal, dtype=np.int64)
+        self._search = search
+        self._del_csr = _csr(del_lists)
+
+    def goal_reachable_without_paying(self, prop: int) -> bool:
+        """h^2 reachability of the goal when the nodes with a condition on ``prop`` need the
+        new fact "prop is certain", which the nodes with an effect on it add."""
+        p = self._search.p
+        certain = len(self._ids)
+        bit = 1 << prop
+        pre, add = [], []
+        for a, pre_a, add_a in zip(self.nodes, self.pre, self.add):
+            pre.append(pre_a + [certain] if (p.pos[a] | p.neg[a]) & bit else pre_a)
+            add.append(add_a + [certain] if (p.add[a] | p.delete[a]) & bit else add_a)
+        return bool(_h2_goal_reachable(certain + 1, self.init, *_csr(pre), *_csr(add),
+                                       *self._del_csr, self.goal))
+
+
+def _csr(rows: List[List[int]]) -> Tuple[np.ndarray, np.ndarray]:
+    """Compressed rows ``(ptr, idx)``: row ``r`` is ``idx[ptr[r]:ptr[r + 1]]``."""
+    ptr = np.zeros(len(rows) + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum([len(r) for r in rows])
+    idx = np.array([i for r in rows for i in r], dtype=np.int64)
+    return ptr, idx
+
+
+@njit(cache=True)
+def _set_bit(words, f):
+    words[f >> 6] |= np.uint64(1) << np.uint64(f & 63)
+
+
+@njit(cache=True)
+def _has_bit(words, f) -> bool:
+    return (words[f >> 6] >> np.uint64(f & 63)) & np.uint64(1) != 0
+
+
+@njit(cache=True)
+def _h2_goal_reachable(n_facts, init, pre_ptr, pre_idx, add_ptr, add_idx, del_ptr, del_idx,
+                       goal) -> bool:
+    """Whether every pair of goal facts is h^2-reachable (Haslum & Geffner 2000).
+
+    ``reach[f]`` is the bitset of facts ``g`` such that the pair {f, g} may hold together
+    (``f`` itself: ``f`` may hold). Starting from the initial pairs, an action whose
+    conditions are pairwise reachable adds the pairs of its add effects, with each other and
+    with every fact that is reachable with all its conditions and that it does not delete;
+    until nothing changes. Every pair of facts some reachable state holds is found (by
+    induction on the states' depth), so an unreachable goal pair proves the goal
+    unreachable. Actions are re-evaluated only when the rows of their conditions changed.
+    """
+    n_words = (n_facts + 63) >> 6
+    n_actions = pre_ptr.shape[0] - 1
+    reach = np.zeros((n_facts, n_words), dtype=np.uint64)
+    held = np.zeros(n_words, dtype=np.uint64)  # facts that may hold
+    for f in init:
+        _set_bit(held, f)
+    for f in init:
+        reach[f, :] = held
+    add_words = np.zeros((n_actions, n_words), dtype=np.uint64)
+    del_words = np.zeros((n_actions, n_words), dtype=np.uint64)
+    for a in range(n_actions):
+        for k in range(add_ptr[a], add_ptr[a + 1]):
+            _set_bit(add_words[a], add_idx[k])
+        for k in range(del_ptr[a], del_ptr[a + 1]):
+            _set_bit(del_words[a], del_idx[k])
+    stamp = np.zeros(n_facts, dtype=np.int64)   # the sweep that last changed a row
+    seen = np.full(n_actions, -1, dtype=np.int64)  # the sweep that last evaluated an action
+    compat = np.empty(n_words, dtype=np.uint64)
+    sweep = 0
+    changed = True
+    while changed:
+        changed = False
+        sweep += 1
+        for a in range(n_actions):
+            lo, hi = pre_ptr[a], pre_ptr[a + 1]
+            if hi > lo:
+                fresh = False
+                for k in range(lo, hi):
+                    if stamp[pre_idx[k]] >= seen[a]:
+                        fresh = True
+                        break
+                if not fresh:
+                    continue
+            seen[a] = sweep
+            compat[:] = held
+            for k in range(lo, hi):
+                f = pre_idx[k]
+                for w in range(n_words):
+                    compat[w] &= reach[f, w]
+            ok = True
+            for k in range(lo, hi):
+                if not _has_bit(compat, pre_idx[k]):
+                    ok = False
+                    break
+            if not ok:
+                continue
+            for w in range(n_words):
+                compat[w] &= ~del_words[a, w]  # facts that hold on beside the effects
+            for k in range(add_ptr[a], add_ptr[a + 1]):
+                f = add_idx[k]
+                if not _has_bit(held, f):
+                    _set_bit(held, f)
+                    changed = True
+                for w in range(n_words):
+                    v = reach[f, w] | compat[w] | add_words[a, w]
+                    if v != reach[f, w]:
+                        reach[f, w] = v
+                        stamp[f] = sweep
+                        changed = True
+            for w in range(n_words):
+                rest = compat[w] & ~add_words[a, w]
+                while rest:
+                    low = rest & (~rest + np.uint64(1))
+                    rest ^= low
+                    g = w * 64
+                    while low > np.uint64(1):
+                        low >>= np.uint64(1)
+                        g += 1
+                    for w2 in range(n_words):
+                        v = reach[g, w2] | add_words[a, w2]
+                        if v != reach[g, w2]:
+                            reach[g, w2] = v
+                            stamp[g] = sweep
+                            changed = True
+    for i in range(goal.shape[0]):
+        for j in range(i, goal.shape[0]):
+            if not _has_bit(reach[goal[i]], goal[j]):
+                return False
+    return True
 
 
 def generate_plans(problem: OrderProblem, state: OrderState, *, cap: Optional[int] = None,
