@@ -399,6 +399,8 @@ class OrderSearch:
         """:meth:`landmarks` computed: one h^2 test per uncertain proposition that an open
         node has a condition on."""
         p = self.p
+        if self.psi:
+            return 0  # beliefs may change to other uncertain values: nothing is proved
         one, zero = self._root_beliefs()
         uncertain = ~(one | zero)
         conditioned = 0
@@ -780,6 +782,13 @@ class _TaskEncoding:
         live = 0
         for a in nodes:
             live |= 1 << a
+        for a in nodes:  # both literals of a fact (their complements prove counts)
+            for i in search.pos_list[a] + search.neg_list[a]:
+                fid((0, i)), fid((1, i))
+            if p.kinds[a] == END:
+                fid((4, a)), fid((5, a))
+        for i in _bits_of(p.goal_pos | p.goal_neg):
+            fid((2, i)), fid((3, i))
         pre_lists: List[List[int]] = []
         for a in nodes:
             pre = [fid((0, i)) for i in search.pos_list[a]]
@@ -844,6 +853,12 @@ class _TaskEncoding:
             if true:
                 init.append(f)
         self.nodes, self.pre, self.add, self.delete = nodes, pre_lists, add_lists, del_lists
+        uncertain = ~(one | zero)
+        self.complement = np.full(len(ids) + 1, -1, dtype=np.int64)  # + "prop is certain"
+        for (kind, i), f in ids.items():
+            if kind in (0, 2, 4) and not (kind == 0 and uncertain >> i & 1):
+                g = ids[(kind + 1, i)]
+                self.complement[f], self.complement[g] = g, f
         self.init = np.array(init, dtype=np.int64)
         self.goal = np.array(goal, dtype=np.int64)
         self._search = search
@@ -859,8 +874,10 @@ class _TaskEncoding:
         for a, pre_a, add_a in zip(self.nodes, self.pre, self.add):
             pre.append(pre_a + [certain] if (p.pos[a] | p.neg[a]) & bit else pre_a)
             add.append(add_a + [certain] if (p.add[a] | p.delete[a]) & bit else add_a)
-        return bool(_h2_goal_reachable(certain + 1, self.init, *_csr(pre), *_csr(add),
-                                       *self._del_csr, self.goal))
+        pre_csr, add_csr = _csr(pre), _csr(add)
+        reach = _h2_pairs(certain + 1, self.init, *pre_csr, *add_csr, *self._del_csr)
+        return not _refuted(reach, self.init, self.goal, *pre_csr, *add_csr, *self._del_csr,
+                            self.complement)
 
 
 def _csr(rows: List[List[int]]) -> Tuple[np.ndarray, np.ndarray]:
@@ -882,17 +899,16 @@ def _has_bit(words, f) -> bool:
 
 
 @njit(cache=True)
-def _h2_goal_reachable(n_facts, init, pre_ptr, pre_idx, add_ptr, add_idx, del_ptr, del_idx,
-                       goal) -> bool:
-    """Whether every pair of goal facts is h^2-reachable (Haslum & Geffner 2000).
+def _h2_pairs(n_facts, init, pre_ptr, pre_idx, add_ptr, add_idx, del_ptr, del_idx):
+    """The pairs of facts that h^2 (Haslum & Geffner 2000) finds reachable together.
 
     ``reach[f]`` is the bitset of facts ``g`` such that the pair {f, g} may hold together
     (``f`` itself: ``f`` may hold). Starting from the initial pairs, an action whose
     conditions are pairwise reachable adds the pairs of its add effects, with each other and
     with every fact that is reachable with all its conditions and that it does not delete;
     until nothing changes. Every pair of facts some reachable state holds is found (by
-    induction on the states' depth), so an unreachable goal pair proves the goal
-    unreachable. Actions are re-evaluated only when the rows of their conditions changed.
+    induction on the states' depth): a pair left out holds in no reachable state. Actions
+    are re-evaluated only when the rows of their conditions changed.
     """
     n_words = (n_facts + 63) >> 6
     n_actions = pre_ptr.shape[0] - 1
@@ -968,11 +984,88 @@ def _h2_goal_reachable(n_facts, init, pre_ptr, pre_idx, add_ptr, add_idx, del_pt
                             reach[g, w2] = v
                             stamp[g] = sweep
                             changed = True
+    return reach
+
+
+@njit(cache=True)
+def _refuted(reach, init, goal, pre_ptr, pre_idx, add_ptr, add_idx, del_ptr, del_idx,
+             complement) -> bool:
+    """Whether the h^2 pairs ``reach`` prove that no order reaches the goal.
+
+    Either a pair of goal facts is unreachable, or a count fails. Counting: an action whose
+    conditions are not pairwise reachable never happens; a fact false initially that the goal
+    or a necessary action needs has an adder in every order, so its only possible adder is
+    necessary (backchaining from the goal). For a fact ``f`` with a complement (``p`` and
+    ``not p`` of a certain proposition, an action executing or not), ``f`` flips from false to
+    true at most once per possible adder (each node happens once), and from true to false at
+    most ``init(f)`` times more than that. A necessary action that deletes ``f`` and has a
+    condition that never holds together with the complement of ``f`` flips ``f`` from true to
+    false; more of them than ``init(f)`` plus the possible adders of ``f`` refute the goal.
+    """
+    n_facts = reach.shape[0]
+    n_actions = pre_ptr.shape[0] - 1
     for i in range(goal.shape[0]):
         for j in range(i, goal.shape[0]):
             if not _has_bit(reach[goal[i]], goal[j]):
-                return False
-    return True
+                return True
+    is_init = np.zeros(n_facts, dtype=np.bool_)
+    for f in init:
+        is_init[f] = True
+    live = np.zeros(n_actions, dtype=np.bool_)
+    for a in range(n_actions):
+        ok = True
+        for k in range(pre_ptr[a], pre_ptr[a + 1]):
+            for m in range(k, pre_ptr[a + 1]):
+                if not _has_bit(reach[pre_idx[k]], pre_idx[m]):
+                    ok = False
+        live[a] = ok
+    adders = np.zeros(n_facts, dtype=np.int64)
+    only_adder = np.full(n_facts, -1, dtype=np.int64)
+    for a in range(n_actions):
+        if live[a]:
+            for k in range(add_ptr[a], add_ptr[a + 1]):
+                adders[add_idx[k]] += 1
+                only_adder[add_idx[k]] = a
+    needed = np.zeros(n_facts, dtype=np.bool_)
+    necessary = np.zeros(n_actions, dtype=np.bool_)
+    stack = []
+    for f in goal:
+        if not is_init[f] and not needed[f]:
+            needed[f] = True
+            stack.append(f)
+    while stack:
+        f = stack.pop()
+        if adders[f] == 0:
+            return True
+        if adders[f] == 1 and not necessary[only_adder[f]]:
+            a = only_adder[f]
+            necessary[a] = True
+            for k in range(pre_ptr[a], pre_ptr[a + 1]):
+                q = pre_idx[k]
+                if not is_init[q] and not needed[q]:
+                    needed[q] = True
+                    stack.append(q)
+    downs = np.zeros(n_facts, dtype=np.int64)
+    for a in range(n_actions):
+        if not necessary[a]:
+            continue
+        for k in range(del_ptr[a], del_ptr[a + 1]):
+            f = del_idx[k]
+            c = complement[f]
+            if c < 0:
+                continue
+            held = False
+            for m in range(pre_ptr[a], pre_ptr[a + 1]):
+                q = pre_idx[m]
+                if q == f or not _has_bit(reach[q], c):
+                    held = True
+                    break
+            if held:
+                downs[f] += 1
+    for f in range(n_facts):
+        if downs[f] > adders[f] + (1 if is_init[f] else 0):
+            return True
+    return False
 
 
 def generate_plans(problem: OrderProblem, state: OrderState, *, cap: Optional[int] = None,
