@@ -1,0 +1,210 @@
+"""Planner portfolios: the fast repair planner and the initial-plan planner.
+
+Both are bounded by search effort only (LPG-td's restarts, Kairos' expansions), so an answer
+is a function of the texts and the settings; the time limit is the safety net.
+
+- :class:`PortfolioPlanner` (``"portfolio"``, the env's repair planner): its members in turn,
+  the first valid plan wins. By default effort-bounded LPG-td, then Kairos' presets. Measured
+  on 105 repair problems of a random policy on the paper suite (docs/benchmarks.md): LPG-td
+  answers the 95 solvable ones in 50-230 ms with valid plans of 12.5 steps on average where
+  Kairos' plans have 16.6, and proves 7 of the 10 others unsolvable; Kairos needed up to 30 s
+  on the deadline tasks, where its searches plateau. Kairos' bounded ``goals`` preset comes
+  second (:func:`bounded_kairos`).
+- :class:`BestPlanner` (``"best"``, the env's initial planner): the best of several LPG-td
+  seeds, by makespan, then greedy action elimination and left-shifting
+  (:mod:`planexec_env.planning.eliminate`). The initial plan is computed once per task and
+  cached, so it affords a few seeds.
+
+Plans from members that do not validate their own output (LPG-td) are checked with Kairos'
+validator before they count.
+"""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
+from typing import Dict, List, Optional, Sequence
+
+from .kairos_planner import KairosPlanner
+from .lpg_planner import bounded_lpg
+from .plan import TimeTriggeredPlan
+from .result import PlannerResult, PlanStatus
+from .schedule import DEFAULT_EPSILON
+from .validate import check_texts
+
+
+def _checked(member, result: PlannerResult, domain_text: str, problem_text: str,
+             epsilon: float) -> PlannerResult:
+    """``result``, failed (CRASH) when its plan does not validate; Kairos validates its own."""
+    if not result.solved or isinstance(member, KairosPlanner):
+        return result
+    check = check_texts(domain_text, problem_text, result.plan, epsilon)
+    if check:
+        return result
+    return replace(result, status=PlanStatus.CRASH, plan=None,
+                   reason=f"{member.name}'s plan is invalid: {check.reason}")
+
+
+def bounded_kairos() -> KairosPlanner:
+    """Kairos' ``goals`` preset in its first phase only (``goals_max_factor=1``) and within
+    20,000 expansions: it proves the deadline tasks that cannot be met unsolvable in about
+    10 ms (Kairos' TIL reachability analysis), solves the tasks LPG-td cannot (required
+    concurrency), and, unlike the other presets, never plateaus without a bound: on the
+    repair problems where every preset plateaus it stops after 0.2-0.7 s, where the default
+    portfolio ran into its 30 s safety net."""
+    return KairosPlanner(search=(("goals", 20000),), goals_max_factor=1)
+
+
+class PortfolioPlanner:
+    """Planners tried in turn; the first valid plan within ``max_steps`` answers.
+
+    A member that proves the problem unsolvable ends the portfolio. A call is
+    ``clock_limited`` when any member's was.
+
+    Args:
+        members: planner objects (default: effort-bounded LPG-td, then Kairos' ``goals``
+            preset bounded to its first phase, :func:`bounded_kairos`).
+    """
+
+    name = "portfolio"
+    supports_max_steps = True
+
+    def __init__(self, members: Optional[Sequence] = None):
+        self.members = list(members) if members is not None else [bounded_lpg(),
+                                                                  bounded_kairos()]
+        if not self.members:
+            raise ValueError("members: give at least one planner")
+
+    def settings(self) -> Dict:
+        return {"members": [[m.name, m.settings()] for m in self.members]}
+
+    def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
+                   epsilon: Optional[float] = None,
+                   max_steps: Optional[int] = None) -> PlannerResult:
+        eps = DEFAULT_EPSILON if epsilon is None else float(epsilon)
+        began = time.perf_counter()
+        tried: List[str] = []
+        clock = False
+        status = PlanStatus.TIMEOUT
+        for member in self.members:
+            left = time_limit - (time.perf_counter() - began)
+            if left <= 0:
+                clock = True
+                tried.append(f"{member.name}: not tried, the time limit passed")
+                break
+            extra = {"max_steps": max_steps} if max_steps is not None and getattr(
+                member, "supports_max_steps", False) else {}
+            result = _checked(member, member.solve_pddl(domain_text, problem_text, left, eps,
+                                                        **extra),
+                              domain_text, problem_text, eps)
+            clock |= bool(result.clock_limited)
+            if result.solved and (max_steps is None or len(result.plan.steps) <= max_steps):
+                return replace(result, planner=self.name, time=time.perf_counter() - began,
+                               settings=self.settings(), clock_limited=clock,
+                               reason=f"found by {member.name}")
+            if result.solved:
+                tried.append(f"{member.name}: a plan of {len(result.plan.steps)} steps, more "
+                             f"than max_steps={max_steps}")
+                continue
+            tried.append(f"{member.name}: {result.status.value} ({result.reason})")
+            if result.status is PlanStatus.UNSOLVABLE:
+                status = PlanStatus.UNSOLVABLE
+                break
+            if result.status in (PlanStatus.CRASH, PlanStatus.UNSUPPORTED) and \
+                    status is PlanStatus.TIMEOUT and member is self.members[-1]:
+                status = result.status
+        return PlannerResult(status, None, self.name, time.perf_counter() - began,
+                             reason="; ".join(tried)[:1000], settings=self.settings(),
+                             clock_limited=clock)
+
+
+def _quality(plan: TimeTriggeredPlan):
+    return (round(plan.makespan, 6), len(plan.steps))
+
+
+class BestPlanner:
+    """The best plan of effort-bounded LPG-td runs with seeds ``1..seeds``, by makespan (then
+    steps, then seed), or Kairos' when none finds one; :meth:`improve` then removes useless
+    steps and starts every step as early as it can.
+
+    Measured on the paper suite's nine deadline tasks: the best of 8 seeds reaches makespans
+    of 0.37-0.57 of the deadline in about 0.65 s per task (one seed: 0.49-0.99).
+
+    Args:
+        seeds: LPG-td seeds tried (each bounded by effort).
+        eliminate: run action elimination and left-shifting in :meth:`improve`.
+        workers: LPG-td runs at once (threads driving subprocesses; the answer does not
+            depend on it).
+    """
+
+    name = "best"
+
+    def __init__(self, seeds: int = 8, eliminate: bool = True, workers: int = 2):
+        if int(seeds) < 1:
+            raise ValueError(f"seeds must be a positive integer, got {seeds!r}")
+        self.seeds = int(seeds)
+        self.eliminate = bool(eliminate)
+        self.workers = max(1, int(workers))
+        self.fallback = KairosPlanner()
+
+    def settings(self) -> Dict:
+        return {"seeds": self.seeds, "eliminate": self.eliminate,
+                "lpg": bounded_lpg().settings(), "fallback": self.fallback.settings()}
+
+    def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
+                   epsilon: Optional[float] = None) -> PlannerResult:
+        eps = DEFAULT_EPSILON if epsilon is None else float(epsilon)
+        began = time.perf_counter()
+
+        def run(seed: int) -> PlannerResult:
+            member = bounded_lpg(seed)
+            return _checked(member, member.solve_pddl(domain_text, problem_text, time_limit,
+                                                      eps), domain_text, problem_text, eps)
+
+        with ThreadPoolExecutor(self.workers) as pool:
+            results = list(pool.map(run, range(1, self.seeds + 1)))
+        clock = any(r.clock_limited for r in results)
+        solved = [(r, seed) for seed, r in enumerate(results, 1) if r.solved]
+        if solved:
+            best, seed = min(solved, key=lambda rs: (_quality(rs[0].plan), rs[1]))
+            return replace(best, planner=self.name, time=time.perf_counter() - began,
+                           settings=self.settings(), clock_limited=clock,
+                           reason=f"lpg seed {seed} of {self.seeds}")
+        if any(r.status is PlanStatus.UNSOLVABLE for r in results):
+            first = next(r for r in results if r.status is PlanStatus.UNSOLVABLE)
+            return replace(first, planner=self.name, time=time.perf_counter() - began,
+                           settings=self.settings(), clock_limited=clock)
+        left = max(0.01, time_limit - (time.perf_counter() - began))
+        result = self.fallback.solve_pddl(domain_text, problem_text, left, eps)
+        return replace(result, planner=self.name, time=time.perf_counter() - began,
+                       settings=self.settings(),
+                       clock_limited=clock or bool(result.clock_limited),
+                       reason=result.reason or "found by kairos")
+
+    def improve(self, task, result: PlannerResult, epsilon: float) -> PlannerResult:
+        """``result`` with its plan shortened (:func:`~planexec_env.planning.eliminate.shorten`)
+        when ``eliminate`` is on; the shortened plan is confirmed by unified-planning's
+        validator, else the plan is kept as it was."""
+        if not (self.eliminate and result.solved):
+            return result
+        from .eliminate import shorten
+        from .schedule import separate
+        from .validate import validate_texts
+
+        began = time.perf_counter()
+        domain, problem = task.domain_pddl, task.problem_pddl
+
+        def valid(plan: TimeTriggeredPlan) -> bool:
+            return bool(check_texts(domain, problem, plan, epsilon))
+
+        shorter = shorten(task, result.plan, valid, epsilon)
+        if shorter == result.plan:
+            return result
+        try:
+            shorter = separate(task, shorter, epsilon)
+        except (KeyError, ValueError):
+            return result
+        if not valid(shorter) or not validate_texts(domain, problem, shorter):
+            return result
+        return replace(result, plan=shorter, time=result.time + time.perf_counter() - began)
