@@ -152,7 +152,8 @@ def _eval(args) -> int:
     config = EvalConfig(suite=args.suite, policies=policies,
                         runs=10 if args.full else args.runs, seed=args.seed,
                         tasks=args.tasks,
-                        planner=args.planner, plan_time_limit=args.time_limit,
+                        planner=args.planner, initial_planner=args.initial_planner,
+                        plan_time_limit=args.time_limit,
                         stochastic=args.stochastic, policy_options=options)
     check_workers(args.workers, args.backend)
     check_config(config)  # before the sweep: policies, tasks, stochastic model
@@ -347,7 +348,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("problem")
     suite = sub.add_parser("suite", help="plan and validate every task of the paper suite")
     for p in (plan, suite):
-        p.add_argument("--planner", choices=["kairos", "lpg"], default="kairos")
+        p.add_argument("--planner", choices=["best", "portfolio", "kairos", "lpg"],
+                       default="best", help="default: the envs' initial-plan planner")
         p.add_argument("--time-limit", type=_positive_float, default=30.0, metavar="S",
                        help="wall-clock safety net (answers are bounded by search effort)")
         p.add_argument("--no-cache", action="store_true", help="bypass the plan cache")
@@ -371,7 +373,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", default="results/paper", metavar="DIR")
     ev.add_argument("--stochastic", default="default", metavar="TOML",
                     help="the world's stochastic model (default: the domain's stochastic.toml)")
-    ev.add_argument("--planner", choices=["kairos", "lpg"], default="kairos")
+    ev.add_argument("--planner", choices=["portfolio", "best", "kairos", "lpg"],
+                    default="portfolio", help="the repair planner (default: LPG-td, then Kairos)")
+    ev.add_argument("--initial-planner", choices=["best", "portfolio", "kairos", "lpg"],
+                    default="best", help="the planner of each task's initial plan")
     ev.add_argument("--time-limit", type=_positive_float, default=30.0, metavar="S",
                     help="the planners' wall-clock safety net for the initial plan and every "
                          "replan (their answers are bounded by search effort; a call that "

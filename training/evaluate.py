@@ -48,7 +48,8 @@ class EvalConfig:
     seed: int = 0
     tasks: Optional[Tuple[str, ...]] = None
     stochastic: str = "default"
-    planner: str = "kairos"
+    planner: str = "portfolio"  # the repair planner; the initial plan: initial_planner
+    initial_planner: str = "best"
     plan_time_limit: float = 30.0  # the planners' wall-clock safety net (see DispatchEnv)
     max_steps: int = 2000
     time_limit: float = 5000.0
@@ -242,6 +243,7 @@ class EpisodeRunner:
         if key not in self._envs:
             c = self.config
             kwargs = dict(stochastic=c.stochastic, planner=c.planner,
+                          initial_planner=c.initial_planner,
                           plan_time_limit=c.plan_time_limit, max_steps=c.max_steps,
                           time_limit=c.time_limit)
             kwargs.update(spec.env_kwargs)
@@ -363,6 +365,7 @@ def check_config(config: EvalConfig) -> None:
     if isinstance(config.seed, bool) or not isinstance(config.seed, int):
         raise ValueError(f"seed: must be an integer, got {config.seed!r}")
     _check_planner(config.planner)
+    _check_planner(config.initial_planner)
     config.entries()  # an unknown suite or task raises
     check_stochastic(config.stochastic)
 

@@ -41,7 +41,7 @@ def training_pool(size: int = 48, seed: int = 0, layout: Dict[str, object] = Non
     same ``seed``."""
     from planexec_env.domains.delivery import DOMAIN_FILE, generate
     from planexec_env.domains.delivery.suite import load_suite
-    from planexec_env.planning import plan_task
+    from planexec_env.planning import DEFAULT_INITIAL_PLANNER, plan_task
     from planexec_env.task import load_task
 
     layout = layout or suite_layout()
@@ -70,7 +70,7 @@ def training_pool(size: int = 48, seed: int = 0, layout: Dict[str, object] = Non
                 task.num_props > layout["max_props"] or \
                 task.num_fluents > layout["max_fluents"]:
             continue
-        result = plan_task(task, "kairos", 10.0)
+        result = plan_task(task, DEFAULT_INITIAL_PLANNER, 30.0)  # the envs' initial plan
         if not result.solved or 1 + 2 * len(result.plan.steps) > layout["max_nodes"]:
             continue
         pool.append((problem.name, str(DOMAIN_FILE), str(path)))

@@ -140,10 +140,13 @@ class DispatchEnv(gym.Env):
     ## Arguments
     tasks: ``[(name, domain_file, problem_file)]`` to draw from; generator: ``seed -> (name,
     domain_file, problem_file)`` instead; stochastic: the TOML model (None: deterministic);
-    planner, plan_time_limit: the initial planner and its wall-clock safety net in seconds
-    (the planners' answers are bounded by search effort; a call that reaches this limit is
-    counted in ``info["clock_limited"]``); repairer: what REPAIR calls (default:
-    replan with the same planner); max_nodes, max_props, max_fluents, max_deadlines, robots,
+    planner: the repair planner ("portfolio": effort-bounded LPG-td, then Kairos);
+    initial_planner: the planner of the plan an episode starts from ("best": the best of eight
+    LPG-td seeds, then action elimination; computed once per task and cached);
+    plan_time_limit: the planners' wall-clock safety net in seconds (their answers are bounded
+    by search effort; a call that reaches this limit is counted in ``info["clock_limited"]``);
+    repairer: what REPAIR calls (default: replan with ``planner``); max_nodes, max_props,
+    max_fluents, max_deadlines, robots,
     schemas: observation sizes and the schema one-hot's order (default: from the tasks; pass
     another env's ``layout_kwargs()`` so that one policy serves both); threshold: the mask's belief
     threshold; reward: a RewardConfig; max_steps, time_limit: truncation; render_mode: "ansi" or
@@ -163,7 +166,8 @@ class DispatchEnv(gym.Env):
     def __init__(self, tasks: Optional[Sequence[TaskSource]] = None, *,
                  generator: Optional[Callable[[int], TaskSource]] = None,
                  stochastic: Optional[Union[str, Path, StochasticModel]] = None,
-                 planner: str = "kairos", plan_time_limit: float = 30.0, repairer=None,
+                 planner: str = "portfolio", initial_planner: str = "best",
+                 plan_time_limit: float = 30.0, repairer=None,
                  max_nodes: Optional[int] = None, max_props: Optional[int] = None,
                  max_fluents: Optional[int] = None, max_deadlines: Optional[int] = None,
                  robots: Optional[int] = None, schemas: Optional[Sequence[str]] = None,
@@ -180,6 +184,7 @@ class DispatchEnv(gym.Env):
         self.dynamic = tuple(dynamic)
         self.generator = generator
         self.planner = planner
+        self.initial_planner = initial_planner
         self.plan_time_limit = plan_time_limit
         self.plan_cache = PlanCache()
         self.repairer = repairer if repairer is not None else ReplanRepairer(
@@ -254,7 +259,7 @@ class DispatchEnv(gym.Env):
 
     def _initial_plan(self, task: Task) -> PlannerResult:
         """The planner's solved result for ``task`` (through the on-disk plan cache)."""
-        result = plan_task(task, self.planner, self.plan_time_limit)
+        result = plan_task(task, self.initial_planner, self.plan_time_limit)
         if not result.solved:
             raise RuntimeError(f"task {task.name}: the planner found no initial plan "
                                f"({result.status.value}: {result.reason})")

@@ -22,16 +22,20 @@ from .fd_planner import FastDownwardPlanner
 from .kairos_planner import KairosPlanner
 from .lpg_planner import LPGPlanner
 from .plan import PlanStep, TimeTriggeredPlan
+from .portfolio import BestPlanner, PortfolioPlanner
 from .result import PlannerResult, PlanStatus
 from .schedule import DEFAULT_EPSILON, separate
 
-PLANNERS = {"kairos": KairosPlanner, "lpg": LPGPlanner, "lama": FastDownwardPlanner}
-DEFAULT_PLANNER = "kairos"
+PLANNERS = {"portfolio": PortfolioPlanner, "best": BestPlanner, "kairos": KairosPlanner,
+            "lpg": LPGPlanner, "lama": FastDownwardPlanner}
+#: the repair planner and the initial-plan planner of the envs (see planning.portfolio)
+DEFAULT_PLANNER = "portfolio"
+DEFAULT_INITIAL_PLANNER = "best"
 
 
 def make_planner(name: str = DEFAULT_PLANNER, **settings):
-    """A planner by name (``kairos``, ``lpg``, or ``lama``: classical tasks only) with its
-    settings."""
+    """A planner by name (``portfolio``: LPG-td then Kairos, ``best``: the initial-plan
+    planner, ``kairos``, ``lpg``, or ``lama``: classical tasks only) with its settings."""
     try:
         return PLANNERS[name](**settings)
     except KeyError:
@@ -59,6 +63,8 @@ def plan_task(task, planner: Union[str, object] = DEFAULT_PLANNER, time_limit: f
     if result.solved:
         try:
             result = replace(result, plan=separate(task, result.plan, epsilon))
+            if hasattr(planner, "improve"):
+                result = planner.improve(task, result, epsilon)
         except (KeyError, ValueError) as e:
             result = replace(result, status=PlanStatus.CRASH, plan=None,
                              reason=f"{planner.name} returned a plan that does not fit the "
@@ -68,6 +74,7 @@ def plan_task(task, planner: Union[str, object] = DEFAULT_PLANNER, time_limit: f
     return result
 
 
-__all__ = ["DEFAULT_EPSILON", "DEFAULT_PLANNER", "FastDownwardPlanner", "KairosPlanner",
-           "LPGPlanner", "PLANNERS", "PlanCache", "PlanStatus", "PlanStep", "PlannerResult",
-           "TimeTriggeredPlan", "make_planner", "plan_task", "separate"]
+__all__ = ["BestPlanner", "DEFAULT_EPSILON", "DEFAULT_INITIAL_PLANNER", "DEFAULT_PLANNER",
+           "FastDownwardPlanner", "KairosPlanner", "LPGPlanner", "PLANNERS", "PortfolioPlanner",
+           "PlanCache", "PlanStatus", "PlanStep", "PlannerResult", "TimeTriggeredPlan",
+           "make_planner", "plan_task", "separate"]

@@ -48,9 +48,22 @@ def _expansions(message: str) -> Optional[int]:
     return int(message[start:at]) if start < at else None
 
 
-def _run_preset(kairos, problem, opts, limit: int) -> Dict:
+def _goals_factor(message: str) -> Optional[int]:
+    """The factor in the ``goals`` preset's "goals: limits 16 times larger" log line (it
+    starts a phase with expansion limits that many times its first), else None."""
+    if not message.startswith("goals: limits ") or not message.endswith(" times larger"):
+        return None
+    word = message[len("goals: limits "):-len(" times larger")]
+    return int(word) if word.isdigit() else None
+
+
+def _run_preset(kairos, problem, opts, limit: int, max_factor: int = 0) -> Dict:
     """One preset under its effort bound: its plans found within ``limit`` expansions (the
-    last is the best), whether the bound stopped it, and whether the clock did."""
+    last is the best), whether the bound stopped it, and whether the clock did. The
+    ``goals`` preset searches in phases whose expansion limits grow 4 times each, logging
+    each new phase, and logs no count while a phase plateaus: ``max_factor`` > 0 also stops
+    it when a phase beyond that factor begins (deterministic too: the phases end on Kairos'
+    own expansion limits)."""
     import threading
 
     counted = [0]
@@ -59,6 +72,10 @@ def _run_preset(kairos, problem, opts, limit: int) -> Dict:
     plans = []
 
     def on_log(level, channel, message):
+        factor = _goals_factor(message) if max_factor > 0 else None
+        if factor is not None and factor > max_factor:
+            over.set()
+            done.set()
         n = _expansions(message)
         if n is not None:
             counted[0] = max(counted[0], n)
@@ -103,6 +120,7 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
         return {"status": "unsupported", "reason": str(e).splitlines()[0], "steps": None}
     presets = [tuple(p) for p in options.pop("search")]
     max_steps = options.pop("max_steps", None)
+    max_factor = int(options.pop("goals_max_factor", 0))
     deadline = time.monotonic() + options["timeout"]
     clock_limited, tried, result, plan = False, [], None, None
     for k, (preset, limit) in enumerate(presets):
@@ -119,7 +137,8 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
         # a deadline unreachable) meets it; the later presets need far less time
         left = deadline - time.monotonic()
         opts.timeout = max(0.01, left if k == len(presets) - 1 else 0.75 * left)
-        run = _run_preset(kairos, problem, opts, int(limit))
+        run = _run_preset(kairos, problem, opts, int(limit),
+                          max_factor if preset == "goals" else 0)
         result = run["result"]
         clock_limited |= run["clock"]
         tried.append(f"{preset}: " + ("the safety net" if run["clock"] else "over its bound"
@@ -196,6 +215,8 @@ class KairosPlanner:
         seed: Kairos' search seed.
         threads: search threads (1: a multi-threaded search is not deterministic).
         max_expansions: the bound of the entries given by name only.
+        goals_max_factor: the ``goals`` preset also stops when a phase of larger expansion
+            limits than this factor begins (0: no phase bound); see :func:`_run_preset`.
     """
 
     name = "kairos"
@@ -203,7 +224,7 @@ class KairosPlanner:
 
     def __init__(self, search: Union[Preset, Sequence[Preset]] = DEFAULT_SEARCH,
                  anytime: bool = False, engine: str = "auto", seed: int = 0, threads: int = 1,
-                 max_expansions: int = 20000):
+                 max_expansions: int = 20000, goals_max_factor: int = 0):
         entries = [search] if isinstance(search, str) or (
             len(search) == 2 and isinstance(search[1], int)) else list(search)
         if not entries:
@@ -213,10 +234,14 @@ class KairosPlanner:
         self.engine = engine
         self.seed = int(seed)
         self.threads = int(threads)
+        self.goals_max_factor = int(goals_max_factor)
 
     def settings(self) -> Dict:
-        return {"search": [list(p) for p in self.search], "anytime": self.anytime,
-                "engine": self.engine, "seed": self.seed, "threads": self.threads}
+        settings = {"search": [list(p) for p in self.search], "anytime": self.anytime,
+                    "engine": self.engine, "seed": self.seed, "threads": self.threads}
+        if self.goals_max_factor:
+            settings["goals_max_factor"] = self.goals_max_factor
+        return settings
 
     def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
                    epsilon: Optional[float] = None,
@@ -225,7 +250,8 @@ class KairosPlanner:
         next preset is tried), for callers whose layout holds plans up to a length."""
         options = dict(search=[list(p) for p in self.search], timeout=float(time_limit),
                        anytime=self.anytime, engine=self.engine, seed=self.seed,
-                       threads=self.threads, max_steps=max_steps)
+                       threads=self.threads, max_steps=max_steps,
+                       goals_max_factor=self.goals_max_factor)
         if epsilon is not None:
             options["epsilon"] = float(epsilon)
         began = time.perf_counter()

@@ -49,22 +49,64 @@ def lpg_binary() -> str:
         return str(copy)
 
 
+#: The bounds of :func:`bounded_lpg`: two restarts of one repeat, no best-first fallback.
+BOUNDED = dict(restarts=2, repeats=1, best_first=False)
+
+
 class LPGPlanner:
     """LPG-td 1.4 (local search; first plan with ``-n 1``).
+
+    LPG's local search is bounded by effort: ``search_steps`` in its first restart, at most
+    ``restarts`` restarts, each repeated at most ``repeats`` times; with the seed fixed, the
+    same inputs give the same plan on any machine and under any load (measured: identical
+    plans from runs at once on a busy machine). When the local search gives up, LPG runs a
+    best-first search whose effort is not bounded; ``best_first=False`` switches it off, so
+    that every call ends on its effort bound ("search limit exceeded": a TIMEOUT that is not
+    clock-limited) or on a proof ("goals can not be reached": UNSOLVABLE). The CPU-time
+    limit (``-cputime``) and the kill stay as the safety net: a call that ends on them is
+    marked ``clock_limited``.
 
     Args:
         seed: LPG's random seed (``-seed``), so runs are repeatable.
         extra_args: more command-line options, passed as they are.
+        search_steps, restarts, repeats: LPG's effort bounds (its defaults: 500, 9, 5).
+        best_first: keep LPG's unbounded best-first fallback (LPG's default).
     """
 
     name = "lpg"
 
-    def __init__(self, seed: int = 1, extra_args: Optional[List[str]] = None):
+    def __init__(self, seed: int = 1, extra_args: Optional[List[str]] = None,
+                 search_steps: int = 500, restarts: int = 9, repeats: int = 5,
+                 best_first: bool = True):
         self.seed = int(seed)
         self.extra_args = list(extra_args or [])
+        for name, value in (("search_steps", search_steps), ("restarts", restarts),
+                            ("repeats", repeats)):
+            if int(value) < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        self.search_steps, self.restarts, self.repeats = (int(search_steps), int(restarts),
+                                                           int(repeats))
+        self.best_first = bool(best_first)
 
     def settings(self) -> Dict:
-        return {"seed": self.seed, "extra_args": self.extra_args}
+        settings = {"seed": self.seed, "extra_args": self.extra_args}
+        if (self.search_steps, self.restarts, self.repeats, self.best_first) != (500, 9, 5,
+                                                                                  True):
+            settings.update(search_steps=self.search_steps, restarts=self.restarts,
+                            repeats=self.repeats, best_first=self.best_first)
+        return settings
+
+    def _bounds(self) -> List[str]:
+        args = []
+        if self.search_steps != 500:
+            args += ["-search_steps", str(self.search_steps)]
+        if self.restarts != 9:
+            args += ["-restarts", str(self.restarts)]
+        if self.repeats != 5:
+            args += ["-repeats", str(self.repeats)]
+        if not self.best_first:
+            args.append("-nobestfirst")
+        return args
 
     def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
                    epsilon: Optional[float] = None) -> PlannerResult:
@@ -84,12 +126,12 @@ class LPGPlanner:
                 plan_file = files.path("input.plan")
                 Path(plan_file).write_text(input_plan.to_text() + "\n")
                 cmd += ["-input_plan", plan_file]
-            cmd += self.extra_args
+            cmd += self._bounds() + self.extra_args
             run = run_killable(cmd, files.folder, time_limit)
             if run.timed_out:
                 return PlannerResult(PlanStatus.TIMEOUT, None, self.name, run.elapsed,
                                      reason=f"no plan within {time_limit:g} s (lpg killed)",
-                                     settings=self.settings())
+                                     settings=self.settings(), clock_limited=True)
             elapsed, stdout = run.elapsed, run.stdout
             base = dict(planner=self.name, time=elapsed, settings=self.settings())
             tail = run.stderr[-1000:] + stdout[-1000:]
@@ -97,6 +139,17 @@ class LPGPlanner:
                 return PlannerResult(PlanStatus.CRASH, None, reason=(
                     f"lpg killed by signal {-run.returncode}"), stderr=tail, **base)
             written = Path(out).read_text() if os.path.exists(out) else None
+            text = stdout.lower()
+            if "goals of the planning problem can not be reached" in text:
+                return PlannerResult(PlanStatus.UNSOLVABLE, None, reason=(
+                    "lpg: the goals cannot be reached"), clock_limited=False, **base)
+            if "max time exceeded" in text:
+                return PlannerResult(PlanStatus.TIMEOUT, None, reason=(
+                    f"no plan within {time_limit:g} s of CPU time (lpg)"), clock_limited=True,
+                    **base)
+            if written is None and "search limit exceeded" in text and not self.best_first:
+                return PlannerResult(PlanStatus.TIMEOUT, None, reason=(
+                    "no plan within lpg's search bounds"), clock_limited=False, **base)
             if written is not None and any(line.strip().lower() == "no solution"
                                            for line in written.splitlines()):
                 # LPG-ADAPT writes its verdict into the plan file
@@ -109,7 +162,6 @@ class LPGPlanner:
                     return PlannerResult(PlanStatus.CRASH, None, reason=str(e), stderr=tail,
                                          **base)
                 return PlannerResult(PlanStatus.SOLVED, plan, **base)
-            text = stdout.lower()
             if "unsolvable" in text or "no solution" in text or "goals are not reachable" in text:
                 return PlannerResult(PlanStatus.UNSOLVABLE, None, reason="lpg: no plan exists",
                                      **base)
@@ -121,3 +173,8 @@ class LPGPlanner:
                     f"no plan within {time_limit:g} s"), **base)
             return PlannerResult(PlanStatus.UNSOLVABLE, None, reason="lpg found no plan",
                                  stderr=tail, **base)
+
+
+def bounded_lpg(seed: int = 1) -> LPGPlanner:
+    """LPG-td with every part of its search bounded by effort (:data:`BOUNDED`)."""
+    return LPGPlanner(seed=seed, **BOUNDED)

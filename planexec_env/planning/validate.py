@@ -86,3 +86,39 @@ def validate_texts(domain_text: str, problem_text: str, plan: TimeTriggeredPlan)
         text += f": {result.inapplicable_action}"
     text = "; ".join([text] + reasons)
     return Validation(False, text)
+
+
+@functools.lru_cache(maxsize=8)
+def _kairos_domain(domain_text: str):
+    import kairos
+
+    return kairos.parse_domain(domain_text, "domain.pddl")
+
+
+@functools.lru_cache(maxsize=64)
+def _kairos_problem(domain_text: str, problem_text: str):
+    import kairos
+
+    return kairos.parse_problem(problem_text, _kairos_domain(domain_text), "problem.pddl")
+
+
+def check_texts(domain_text: str, problem_text: str, plan: TimeTriggeredPlan,
+                epsilon: float = 0.001) -> Validation:
+    """Whether ``plan`` solves the problem, by Kairos' validator (VAL's PDDL2.1 semantics,
+    mutex happenings ``epsilon`` apart): about 0.5 ms, where :func:`validate_texts` takes
+    about 300 ms, so the planner portfolio and action elimination check every candidate with
+    it (action elimination confirms its result with unified-planning's validator)."""
+    import kairos
+
+    try:
+        problem = _kairos_problem(domain_text, problem_text)
+        parsed = kairos.parse_plan(plan.to_text(), "plan")
+    except kairos.PddlError as e:
+        return Validation(False, f"plan does not fit the task: {str(e).splitlines()[0]}")
+    options = kairos.ValidateOptions()
+    options.epsilon = float(epsilon)
+    report = kairos.validate(problem, parsed, options)
+    if report.valid:
+        return Validation(True)
+    notes = [str(d) for d in report.diagnostics][:3]
+    return Validation(False, "; ".join([f"kairos: {report.status.name.lower()}"] + notes))
