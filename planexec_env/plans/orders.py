@@ -286,6 +286,7 @@ class OrderSearch:
         self.is_end = [k == END for k in problem.kinds]
         self._relevant = None  # the relaxation's tables, built on first use
         self._landmarks: Optional[int] = None  # landmark propositions, found on first use
+        self._unproved = 0  # uncertain propositions with conditions that are not landmarks
         self._users_by_sign = None
 
     # --- admissible bound for best_order --------------------------------------------------
@@ -347,7 +348,8 @@ class OrderSearch:
         cost = self.landmark_cost(node)
         if cost == math.inf:
             return 0.0
-        cost += self._lmcut_cost(node, landmarks)
+        if self._unproved & ~(node.one | node.zero):  # else LM-cut has nothing to count
+            cost += self._lmcut_cost(node, landmarks)
         return 0.0 if cost == math.inf else math.exp(-cost)
 
     # --- landmarks of uncertain propositions ---------------------------------------------
@@ -377,6 +379,10 @@ class OrderSearch:
                     cache.clear()
                 cache[key] = self._find_landmarks()
             self._landmarks = cache[key]
+            # uncertain propositions some node has a condition on that are not landmarks (the
+            # uncertain set only shrinks along a path: effects make beliefs 0 or 1)
+            one, zero = self._root_beliefs()
+            self._unproved = self._conditioned_uncertain(one, zero) & ~self._landmarks
         return self._landmarks
 
     def _landmark_key(self) -> tuple:
@@ -402,18 +408,27 @@ class OrderSearch:
         if self.psi:
             return 0  # beliefs may change to other uncertain values: nothing is proved
         one, zero = self._root_beliefs()
-        uncertain = ~(one | zero)
-        conditioned = 0
-        for a in _bits_of(self.root_open):
-            conditioned |= (p.pos[a] | p.neg[a]) & uncertain
+        conditioned = self._conditioned_uncertain(one, zero)
         if not conditioned:
             return 0
-        encoding = _TaskEncoding(self, one, zero)
+        key = ("encoding", self.skip)
+        if key not in p.landmark_cache:
+            p.landmark_cache[key] = _TaskEncoding(p, self.skip)
+        encoding = p.landmark_cache[key]
+        init = encoding.initial(self, one, zero)
+        complement = encoding.complement(one, zero, len(self.state.rho))
         found = 0
         for prop in _bits_of(conditioned):
-            if not encoding.goal_reachable_without_paying(prop):
+            if not encoding.goal_reachable_without_paying(prop, init, complement):
                 found |= 1 << prop
         return found
+
+    def _conditioned_uncertain(self, one: int, zero: int) -> int:
+        """The uncertain propositions some open node has a condition on."""
+        conditioned = 0
+        for a in _bits_of(self.root_open):
+            conditioned |= self.p.pos[a] | self.p.neg[a]
+        return conditioned & ~(one | zero)
 
     def landmark_cost(self, node: _Node) -> float:
         """A lower bound on the cost ``-log`` of the factors any completion of ``node`` pays
@@ -757,135 +772,227 @@ class OrderSearch:
 
 class _TaskEncoding:
     """The over-approximated task of :meth:`OrderSearch.landmarks` as arrays for
-    :func:`_h2_goal_reachable`: facts, the open nodes as actions, the initial facts, the goal.
+    :func:`_h2_pairs`: facts, the plan's nodes as actions, the goal; the initial facts come
+    from the state (:meth:`initial`). Built once per problem and skipping rule.
 
-    Facts (only those some condition or the goal reads): condition literals ``p`` and
-    ``not p`` (true while the belief allows them: ``rho > 0`` and ``rho < 1``, both while
-    uncertain), goal literals of P, and per open end node "its action is executing" (added by
-    its start, deleted by itself) and its negation. An effect on ``p`` adds the literals it
-    makes true and deletes the others (delete before add, as the search). An end node whose
-    action has neither started nor can start is left out. A node ``a`` also needs "not
-    executing" of every end node ``b`` the plan orders before it: choosing ``a`` would skip
-    ``b``, which is not valid while ``b``'s action executes (and without skipping ``b`` must be
-    done first).
+    Facts: both literals ``p`` and ``not p`` of the propositions some node has a condition on
+    (true while the belief allows them: ``rho > 0``, ``rho < 1``; both while uncertain); both
+    goal literals of P; per end node "its action is executing" and its complement (a start
+    adds it, its end deletes it); per node "available" (not yet done or skipped; a node needs
+    it and deletes it: each node happens once); without skipping, per node "done". An
+    effect on ``p`` adds the literals it makes true and deletes the others (delete before add,
+    as the search). A node ``a`` needs "not executing" of every end node ``b`` the plan orders
+    before it: choosing ``a`` would skip ``b``, not valid while ``b``'s action executes. With
+    skipping, ``a`` makes the nodes ordered before it (and the ends of skipped starts)
+    unavailable; without, it needs them done.
     """
 
-    def __init__(self, search: "OrderSearch", one: int, zero: int):
+    def __init__(self, p: OrderProblem, skip: bool):
+        n = p.num_nodes
+        nodes = sorted(range(1, n), key=p.tie_rank.__getitem__)
+        conditioned = 0
+        for a in nodes:
+            conditioned |= p.pos[a] | p.neg[a]
+        blocks = _FactBlocks(p, _bits_of(conditioned), _bits_of(p.goal_pos | p.goal_neg), skip)
+        self.kind, self.index = blocks.kind, blocks.index
+        self.n_facts = len(self.kind) + 1  # the last: "the proposition tested is certain"
+        pred = np.array([_bool_bits(p.pred[a], n) for a in range(n)]).reshape(n, n)
+        rows = np.array(nodes, dtype=np.int64)
+        before = pred[rows]  # [k, b]: b is ordered before the k-th action
+        is_end = p.kinds[:n] == END
+        is_start = p.kinds[:n] == START
+        k_all = np.arange(len(nodes))
+        lit = _LiteralRows(blocks, p, nodes)
+        ends, starts = k_all[is_end[rows]], k_all[is_start[rows]]
+        pre = [lit(0, "pos"), lit(1, "neg"), (ends, blocks.executing[rows[ends]]),
+               (k_all, blocks.available[rows]), _pairs_of(before & is_end, blocks.idle)]
+        adds = [lit(0, "add"), lit(2, "add"), lit(1, "kept"), lit(3, "kept"),
+                (starts, blocks.executing[p.partner[rows[starts]]]),
+                (ends, blocks.idle[rows[ends]])]
+        dels = [lit(1, "add"), lit(3, "add"), lit(0, "kept"), lit(2, "kept"),
+                (k_all, blocks.available[rows]), (starts, blocks.idle[p.partner[rows[starts]]]),
+                (ends, blocks.executing[rows[ends]])]
+        if skip:  # the nodes it skips, with the ends of the starts it skips
+            skipped = before.copy()
+            skipped[:, p.partner[is_start]] |= before[:, is_start]
+            dels.append(_pairs_of(skipped, blocks.available))
+        else:
+            pre.append(_pairs_of(before, blocks.done))
+            adds.append((k_all, blocks.done[rows]))
+        self.nodes = rows
+        goal_pos = np.array(_bits_of(p.goal_pos), dtype=np.int64)
+        goal_neg = np.array(_bits_of(p.goal_neg), dtype=np.int64)
+        self.goal = np.concatenate((blocks.literals(2, goal_pos), blocks.literals(3, goal_neg)))
+        self.pre_csr = _csr_of_pairs(pre, len(nodes))
+        self.add_csr = _csr_of_pairs(adds, len(nodes))
+        self.del_csr = _csr_of_pairs(dels, len(nodes))
+        self._pairs = blocks.pairs
+        self._conditions_on = _NodeBits(p.pos, p.neg, nodes)
+        self._effects_on = _NodeBits(p.add, p.delete, nodes)
+
+    def initial(self, search: "OrderSearch", one: int, zero: int) -> np.ndarray:
+        """The initial facts of the state of ``search`` (an end node whose action neither
+        executes nor can start is not available)."""
         p = search.p
-        state = search.state
-        self._ids: Dict[Tuple[int, int], int] = {}
-        ids = self._ids
-        fid = lambda key: ids.setdefault(key, len(ids))  # noqa: E731
-        nodes = [a for a in sorted(_bits_of(search.root_open), key=p.tie_rank.__getitem__)
-                 if p.kinds[a] != END or search.root_pending >> a & 1
-                 or search.root_open >> int(p.partner[a]) & 1]
-        live = 0
-        for a in nodes:
-            live |= 1 << a
-        for a in nodes:  # both literals of a fact (their complements prove counts)
-            for i in search.pos_list[a] + search.neg_list[a]:
-                fid((0, i)), fid((1, i))
+        n_props = len(search.state.rho)
+        n = p.num_nodes
+        one_b, zero_b = _bool_bits(one, n_props), _bool_bits(zero, n_props)
+        props = _bool_bits(search.state.props, n_props)
+        pending, open_ = _bool_bits(search.root_pending, n), _bool_bits(search.root_open, n)
+        partner_open = open_[np.maximum(p.partner, 0)] & (p.partner >= 0)
+        available = open_ & ((p.kinds != END) | pending | partner_open)
+        kind, index = self.kind, self.index
+        value = np.zeros(len(kind), dtype=bool)
+        for k, true in enumerate((~zero_b, ~one_b, props, ~props, pending, ~pending, available,
+                                  ~open_)):
+            mask = kind == k
+            value[mask] = true[index[mask]]
+        return np.flatnonzero(value).astype(np.int64)
+
+    def complement(self, one: int, zero: int, n_props: int) -> np.ndarray:
+        """Per fact its complement (-1: none): literals of propositions certain now (they
+        stay certain without ``psi``), goal literals, executing and not."""
+        out = np.full(self.n_facts, -1, dtype=np.int64)
+        f, g = self._pairs[:, 0], self._pairs[:, 1]
+        certain = _bool_bits(one | zero, n_props)
+        keep = self.kind[f] != 0
+        keep[~keep] = certain[self.index[f[~keep]]]
+        out[f[keep]], out[g[keep]] = g[keep], f[keep]
+        return out
+
+    def goal_reachable_without_paying(self, prop: int, init: np.ndarray,
+                                      complement: np.ndarray) -> bool:
+        """Whether h^2 and the counts of :func:`_refuted` leave the goal reachable when the
+        nodes with a condition on ``prop`` need the fact "prop is certain", which the nodes
+        with an effect on it add."""
+        certain = self.n_facts - 1
+        gate_pre = np.where(self._conditions_on[prop], certain, -1)
+        gate_add = np.where(self._effects_on[prop], certain, -1)
+        reach = _h2_pairs(self.n_facts, init, *self.pre_csr, gate_pre, *self.add_csr,
+                          gate_add, *self.del_csr)
+        return not _refuted(reach, init, self.goal, *self.pre_csr, gate_pre, *self.add_csr,
+                            gate_add, *self.del_csr, complement)
+
+
+class _FactBlocks:
+    """The fact ids of :class:`_TaskEncoding`, in blocks: kinds 0/1 (condition literals
+    ``p``/``not p``), 2/3 (goal literals), 4/5 (per end node: executing/not), 6 (per node:
+    available), 7 (per node: done, without skipping only). ``kind[f]``/``index[f]`` give a
+    fact's kind and its proposition or node; ``pairs`` the complementary pairs (k, k + 1)."""
+
+    def __init__(self, p: OrderProblem, conditioned: List[int], goal_props: List[int],
+                 skip: bool):
+        n = p.num_nodes
+        kind: List[int] = []
+        index: List[int] = []
+        n_props = max(conditioned + goal_props, default=-1) + 1
+        self.table = np.full((4, n_props + 1), -1, dtype=np.int64)  # [kind, prop] -> id
+        for first, props in ((0, conditioned), (2, goal_props)):
+            for i in props:
+                for k in (first, first + 1):
+                    self.table[k, i] = len(kind)
+                    kind.append(k)
+                    index.append(i)
+        self.executing = np.full(n, -1, dtype=np.int64)
+        self.idle = np.full(n, -1, dtype=np.int64)
+        for a in range(1, n):
             if p.kinds[a] == END:
-                fid((4, a)), fid((5, a))
-        for i in _bits_of(p.goal_pos | p.goal_neg):
-            fid((2, i)), fid((3, i))
-        pre_lists: List[List[int]] = []
+                self.executing[a], self.idle[a] = len(kind), len(kind) + 1
+                kind += [4, 5]
+                index += [a, a]
+        self.available = np.arange(len(kind), len(kind) + n, dtype=np.int64)
+        kind += [6] * n
+        index += list(range(n))
+        self.done = np.arange(len(kind), len(kind) + n, dtype=np.int64)
+        if not skip:
+            kind += [7] * n
+            index += list(range(n))
+        self.kind = np.array(kind, dtype=np.int64)
+        self.index = np.array(index, dtype=np.int64)
+        firsts = np.flatnonzero(np.isin(self.kind, (0, 2, 4)))
+        self.pairs = np.stack((firsts, firsts + 1), axis=1)
+        self.none = np.zeros(0, dtype=np.int64)
+
+    def literals(self, kind: int, props: np.ndarray) -> np.ndarray:
+        """The ids of the literals of ``kind`` of ``props`` (indices) that have one."""
+        row = self.table[kind]
+        ids = row[np.minimum(props, len(row) - 1)]
+        return ids[ids >= 0]
+
+
+class _LiteralRows:
+    """``(kind, which)`` -> (action rows, literal ids) of the propositions of the actions'
+    ``which`` ("pos", "neg", "add", or "kept": deleted and not added) as literals of
+    ``kind``, for :func:`_csr_of_pairs`."""
+
+    def __init__(self, blocks: _FactBlocks, p: OrderProblem, nodes: List[int]):
+        self._blocks = blocks
+        kept = []
         for a in nodes:
-            pre = [fid((0, i)) for i in search.pos_list[a]]
-            pre += [fid((1, i)) for i in search.neg_list[a]]
-            if p.kinds[a] == END:
-                pre.append(fid((4, a)))
-            pre.append(fid((6, a)))
-            for b in _bits_of(p.pred[a] & live):
-                if p.kinds[b] == END:  # a would skip b: not while b's action executes
-                    pre.append(fid((5, b)))
-            if not search.skip:
-                pre += [fid((7, b)) for b in _bits_of(p.pred[a] & search.root_open)]
-            pre_lists.append(pre)
-        goal = [fid((2, i)) for i in _bits_of(p.goal_pos)]
-        goal += [fid((3, i)) for i in _bits_of(p.goal_neg)]
-        add_lists, del_lists = [], []
-        for a in nodes:
-            adds: List[int] = []
-            dels: List[int] = []
-            added = set(search.add_list[a])
-            for i in search.add_list[a]:
-                adds += [ids[k] for k in ((0, i), (2, i)) if k in ids]
-                dels += [ids[k] for k in ((1, i), (3, i)) if k in ids]
-            for i in search.del_list[a]:
-                if i not in added:
-                    adds += [ids[k] for k in ((1, i), (3, i)) if k in ids]
-                    dels += [ids[k] for k in ((0, i), (2, i)) if k in ids]
-            if p.kinds[a] == START:
-                end = int(p.partner[a])
-                adds += [ids[k] for k in ((4, end),) if k in ids]
-                dels += [ids[k] for k in ((5, end),) if k in ids]
-            elif p.kinds[a] == END:
-                dels.append(ids[(4, a)])  # the action is over: its end cannot happen again
-                adds += [ids[k] for k in ((5, a),) if k in ids]
-            dels.append(ids[(6, a)])  # once only
-            if search.skip:  # the nodes it skips
-                skipped = p.pred[a] & live
-                for b in _bits_of(skipped):
-                    if p.kinds[b] == START:
-                        skipped |= 1 << int(p.partner[b])
-                dels += [ids[k] for k in ((6, b) for b in _bits_of(skipped & live)) if k in ids]
+            if p.delete[a] & p.add[a]:  # delete before add
+                kept.append(np.array(_bits_of(p.delete[a] & ~p.add[a]), dtype=np.int64))
             else:
-                adds += [ids[k] for k in ((7, a),) if k in ids]
-            add_lists.append(adds)
-            del_lists.append(dels)
-        init = []
-        for (kind, i), f in ids.items():
-            if kind == 0:
-                true = not zero >> i & 1
-            elif kind == 1:
-                true = not one >> i & 1
-            elif kind == 2:
-                true = bool(state.props >> i & 1)
-            elif kind == 3:
-                true = not state.props >> i & 1
-            elif kind == 4:
-                true = bool(search.root_pending >> i & 1)
-            elif kind == 5:
-                true = not search.root_pending >> i & 1
-            else:
-                true = kind == 6
-            if true:
-                init.append(f)
-        self.nodes, self.pre, self.add, self.delete = nodes, pre_lists, add_lists, del_lists
-        uncertain = ~(one | zero)
-        self.complement = np.full(len(ids) + 1, -1, dtype=np.int64)  # + "prop is certain"
-        for (kind, i), f in ids.items():
-            if kind in (0, 2, 4) and not (kind == 0 and uncertain >> i & 1):
-                g = ids[(kind + 1, i)]
-                self.complement[f], self.complement[g] = g, f
-        self.init = np.array(init, dtype=np.int64)
-        self.goal = np.array(goal, dtype=np.int64)
-        self._search = search
-        self._del_csr = _csr(del_lists)
+                kept.append(p.del_idx[a])
+        self._props = {}
+        for which, lists in (("pos", [p.pos_idx[a] for a in nodes]),
+                             ("neg", [p.neg_idx[a] for a in nodes]),
+                             ("add", [p.add_idx[a] for a in nodes]), ("kept", kept)):
+            counts = [len(x) for x in lists]
+            flat = np.concatenate(lists) if lists else np.zeros(0, dtype=np.int64)
+            self._props[which] = (np.repeat(np.arange(len(nodes)), counts),
+                                  flat.astype(np.int64))
 
-    def goal_reachable_without_paying(self, prop: int) -> bool:
-        """h^2 reachability of the goal when the nodes with a condition on ``prop`` need the
-        new fact "prop is certain", which the nodes with an effect on it add."""
-        p = self._search.p
-        certain = len(self._ids)
-        bit = 1 << prop
-        pre, add = [], []
-        for a, pre_a, add_a in zip(self.nodes, self.pre, self.add):
-            pre.append(pre_a + [certain] if (p.pos[a] | p.neg[a]) & bit else pre_a)
-            add.append(add_a + [certain] if (p.add[a] | p.delete[a]) & bit else add_a)
-        pre_csr, add_csr = _csr(pre), _csr(add)
-        reach = _h2_pairs(certain + 1, self.init, *pre_csr, *add_csr, *self._del_csr)
-        return not _refuted(reach, self.init, self.goal, *pre_csr, *add_csr, *self._del_csr,
-                            self.complement)
+    def __call__(self, kind: int, which: str) -> Tuple[np.ndarray, np.ndarray]:
+        rows, props = self._props[which]
+        table = self._blocks.table[kind]
+        ids = table[np.minimum(props, len(table) - 1)]
+        keep = ids >= 0
+        return rows[keep], ids[keep]
 
 
-def _csr(rows: List[List[int]]) -> Tuple[np.ndarray, np.ndarray]:
-    """Compressed rows ``(ptr, idx)``: row ``r`` is ``idx[ptr[r]:ptr[r + 1]]``."""
-    ptr = np.zeros(len(rows) + 1, dtype=np.int64)
-    ptr[1:] = np.cumsum([len(r) for r in rows])
-    idx = np.array([i for r in rows for i in r], dtype=np.int64)
-    return ptr, idx
+def _pairs_of(matrix: np.ndarray, ids: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """(rows, ids[columns]) of the true entries of a bool matrix."""
+    rows, cols = np.nonzero(matrix)
+    return rows, ids[cols]
+
+
+def _csr_of_pairs(parts, n_rows: int) -> Tuple[np.ndarray, np.ndarray]:
+    """Compressed rows from (row, value) arrays: row ``r`` holds its values in part order."""
+    rows = np.concatenate([r for r, _ in parts]).astype(np.int64)
+    values = np.concatenate([v for _, v in parts]).astype(np.int64)
+    order = np.argsort(rows, kind="stable")
+    ptr = np.zeros(n_rows + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum(np.bincount(rows, minlength=n_rows))
+    return ptr, values[order]
+
+
+def _bool_bits(bits: int, n: int) -> np.ndarray:
+    """A Python-int bitset as a bool array of length ``n``."""
+    raw = np.frombuffer(bits.to_bytes((n + 7) // 8 or 1, "little"), dtype=np.uint8)
+    return np.unpackbits(raw, bitorder="little")[:n].astype(bool)
+
+
+class _NodeBits:
+    """``[prop]`` -> bool array over the encoding's actions: the nodes whose ``first`` or
+    ``second`` bitset has ``prop``."""
+
+    def __init__(self, first: List[int], second: List[int], nodes: List[int]):
+        self._rows = {}
+        for k, a in enumerate(nodes):
+            for i in _bits_of(first[a] | second[a]):
+                self._rows.setdefault(i, []).append(k)
+        self._n = len(nodes)
+
+    def __getitem__(self, prop: int) -> np.ndarray:
+        out = np.zeros(self._n, dtype=bool)
+        out[self._rows.get(prop, [])] = True
+        return out
+
+
+_DEBRUIJN = np.uint64(0x022FDD63CC95386D)  # the index of a power of two by a table lookup
+_DEBRUIJN_INDEX = np.zeros(64, dtype=np.int64)
+for _i in range(64):
+    _DEBRUIJN_INDEX[((0x022FDD63CC95386D << _i) & (2 ** 64 - 1)) >> 58] = _i
 
 
 @njit(cache=True)
@@ -899,7 +1006,26 @@ def _has_bit(words, f) -> bool:
 
 
 @njit(cache=True)
-def _h2_pairs(n_facts, init, pre_ptr, pre_idx, add_ptr, add_idx, del_ptr, del_idx):
+def _with_extra(ptr, idx, extra):
+    """Compressed rows with ``extra[r]`` appended to row ``r`` where it is not -1."""
+    n = ptr.shape[0] - 1
+    out_ptr = np.zeros(n + 1, dtype=np.int64)
+    out_idx = np.empty(idx.shape[0] + n, dtype=np.int64)
+    k = 0
+    for r in range(n):
+        for j in range(ptr[r], ptr[r + 1]):
+            out_idx[k] = idx[j]
+            k += 1
+        if extra[r] >= 0:
+            out_idx[k] = extra[r]
+            k += 1
+        out_ptr[r + 1] = k
+    return out_ptr, out_idx[:k]
+
+
+@njit(cache=True)
+def _h2_pairs(n_facts, init, pre_ptr, pre_idx, gate_pre, add_ptr, add_idx, gate_add, del_ptr,
+              del_idx):
     """The pairs of facts that h^2 (Haslum & Geffner 2000) finds reachable together.
 
     ``reach[f]`` is the bitset of facts ``g`` such that the pair {f, g} may hold together
@@ -908,8 +1034,11 @@ def _h2_pairs(n_facts, init, pre_ptr, pre_idx, add_ptr, add_idx, del_ptr, del_id
     with every fact that is reachable with all its conditions and that it does not delete;
     until nothing changes. Every pair of facts some reachable state holds is found (by
     induction on the states' depth): a pair left out holds in no reachable state. Actions
-    are re-evaluated only when the rows of their conditions changed.
+    are re-evaluated only when the rows of their conditions changed. ``gate_pre[a]`` and
+    ``gate_add[a]`` (-1: none) are one more condition and add effect of action ``a``.
     """
+    pre_ptr, pre_idx = _with_extra(pre_ptr, pre_idx, gate_pre)
+    add_ptr, add_idx = _with_extra(add_ptr, add_idx, gate_add)
     n_words = (n_facts + 63) >> 6
     n_actions = pre_ptr.shape[0] - 1
     reach = np.zeros((n_facts, n_words), dtype=np.uint64)
@@ -974,10 +1103,7 @@ def _h2_pairs(n_facts, init, pre_ptr, pre_idx, add_ptr, add_idx, del_ptr, del_id
                 while rest:
                     low = rest & (~rest + np.uint64(1))
                     rest ^= low
-                    g = w * 64
-                    while low > np.uint64(1):
-                        low >>= np.uint64(1)
-                        g += 1
+                    g = w * 64 + _DEBRUIJN_INDEX[(low * _DEBRUIJN) >> np.uint64(58)]
                     for w2 in range(n_words):
                         v = reach[g, w2] | add_words[a, w2]
                         if v != reach[g, w2]:
@@ -988,8 +1114,8 @@ def _h2_pairs(n_facts, init, pre_ptr, pre_idx, add_ptr, add_idx, del_ptr, del_id
 
 
 @njit(cache=True)
-def _refuted(reach, init, goal, pre_ptr, pre_idx, add_ptr, add_idx, del_ptr, del_idx,
-             complement) -> bool:
+def _refuted(reach, init, goal, pre_ptr, pre_idx, gate_pre, add_ptr, add_idx, gate_add,
+             del_ptr, del_idx, complement) -> bool:
     """Whether the h^2 pairs ``reach`` prove that no order reaches the goal.
 
     Either a pair of goal facts is unreachable, or a count fails. Counting: an action whose
@@ -1002,6 +1128,8 @@ def _refuted(reach, init, goal, pre_ptr, pre_idx, add_ptr, add_idx, del_ptr, del
     condition that never holds together with the complement of ``f`` flips ``f`` from true to
     false; more of them than ``init(f)`` plus the possible adders of ``f`` refute the goal.
     """
+    pre_ptr, pre_idx = _with_extra(pre_ptr, pre_idx, gate_pre)
+    add_ptr, add_idx = _with_extra(add_ptr, add_idx, gate_add)
     n_facts = reach.shape[0]
     n_actions = pre_ptr.shape[0] - 1
     for i in range(goal.shape[0]):
