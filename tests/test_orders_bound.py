@@ -46,11 +46,14 @@ def check_admissible(problem, state, skip):
     return landmarks
 
 
-@settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=1200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(random_plans(), st.booleans())
-def test_bound_never_below_the_best_completion(case, skip):
+def test_bound_never_below_the_best_completion(case, skip_first):
+    """Both skipping rules on the same problem, in either order: the landmark cache keeps
+    them apart (without skipping fewer orders are valid, so more is proved)."""
     problem, state = build(*case)
-    check_admissible(problem, state, skip)
+    for skip in (skip_first, not skip_first):
+        check_admissible(problem, state, skip)
 
 
 @st.composite

@@ -87,9 +87,9 @@ class OrderProblem:
     prop_watchers: Dict[int, int] = field(init=False)
     fluent_watchers: Dict[int, int] = field(init=False)
     writes: List[Tuple[int, ...]] = field(init=False)
-    #: landmark propositions by search root (:meth:`OrderSearch.landmarks`), for the next
-    #: decision from the same state
-    landmark_cache: Dict[tuple, int] = field(init=False, repr=False, compare=False)
+    #: the landmark task's encoding and landmark propositions by search root
+    #: (:meth:`OrderSearch.landmarks`), for the next decisions
+    landmark_cache: Dict[tuple, object] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         self.landmark_cache = {}
@@ -359,21 +359,23 @@ class OrderSearch:
         as a bitset: every such order executes a node with a condition on ``p`` while
         ``rho(p)`` is strictly between 0 and 1 (a "paying" node).
 
-        Proof per proposition ``p`` (:func:`_h2_goal_reachable`): in a copy of the task a
-        new fact ``K`` ("p is certain") is added by every node with an effect on ``p`` and
-        required by every node with a condition on ``p``. An order that pays nothing for
-        ``p`` executes its nodes with conditions on ``p`` only after ``p`` became certain, so
-        it is an order of the copy too. The copy is over-approximated: temporal and numeric
-        constraints, skipping, the once-only use of nodes and the goal's "nothing executing"
-        are dropped; while ``p`` is uncertain both condition literals ``p`` and ``not p``
-        hold (both factors are positive). If the goal is not reachable there by h^2 (Haslum
-        & Geffner 2000: no pair of facts a reachable state holds is left out), no valid order
-        avoids paying for ``p``. The answer depends on the state only, and is cached on the
-        problem for the next decision from the same state.
+        Proof per proposition ``p`` (:class:`_TaskEncoding`, :func:`_h2_pairs`,
+        :func:`_refuted`): in a copy of the task a new fact "p is certain" is added by every
+        node with an effect on ``p`` and needed by every node with a condition on ``p``. An
+        order that pays nothing for ``p`` executes its nodes with conditions on ``p`` only
+        after ``p`` became certain, so it is an order of the copy too. The copy keeps what
+        the search requires of an order's logic (conditions, effects, an end only while its
+        action executes, each node once, the skipping rule) and drops the rest (temporal and
+        numeric constraints, the goal's "nothing executing"); while ``p`` is uncertain both
+        condition literals ``p`` and ``not p`` hold (both factors are positive). So if the
+        goal is unreachable in the copy, no valid order avoids paying for ``p``; h^2 (no pair
+        of facts a reachable state holds is left out) and counts of the flips of facts prove
+        it unreachable. The answer is cached on the problem for the next decision from the
+        same state (and the same skipping rule).
         """
         if self._landmarks is None:
             key = self._landmark_key()
-            cache = self.p.landmark_cache
+            cache = _landmark_cache(self.p)
             if key not in cache:
                 if len(cache) >= 256:
                     cache.clear()
@@ -386,10 +388,11 @@ class OrderSearch:
         return self._landmarks
 
     def _landmark_key(self) -> tuple:
-        root = self._root_beliefs()
-        uncertain = tuple(i for i, x in enumerate(self.state.rho) if 0.0 < x < 1.0)
-        return (self.root_open, self.root_pending, self.state.props, root[0], root[1],
-                uncertain)
+        """What :meth:`landmarks` depends on: the skipping rule, ``psi`` or not, the open and
+        executing nodes, P and which beliefs are 0, 1 or uncertain."""
+        one, zero = self._root_beliefs()
+        return ("landmarks", self.skip, bool(self.psi), self.root_open, self.root_pending,
+                self.state.props, one, zero)
 
     def _root_beliefs(self) -> Tuple[int, int]:
         """The root's ``one`` and ``zero`` bitsets."""
@@ -411,10 +414,11 @@ class OrderSearch:
         conditioned = self._conditioned_uncertain(one, zero)
         if not conditioned:
             return 0
+        cache = _landmark_cache(p)
         key = ("encoding", self.skip)
-        if key not in p.landmark_cache:
-            p.landmark_cache[key] = _TaskEncoding(p, self.skip)
-        encoding = p.landmark_cache[key]
+        if key not in cache:
+            cache[key] = _TaskEncoding(p, self.skip)
+        encoding = cache[key]
         init = encoding.initial(self, one, zero)
         complement = encoding.complement(one, zero, len(self.state.rho))
         found = 0
@@ -768,6 +772,14 @@ class OrderSearch:
         times[s] = value
         work.append(y)
         return True
+
+
+def _landmark_cache(problem: OrderProblem) -> dict:
+    """The problem's landmark cache (created for problems unpickled from older versions)."""
+    cache = problem.__dict__.get("landmark_cache")
+    if cache is None:
+        cache = problem.landmark_cache = {}
+    return cache
 
 
 class _TaskEncoding:
