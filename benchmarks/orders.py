@@ -114,7 +114,7 @@ def main() -> None:
                                    ("ro", exact, False), ("ro_noisy", noisy, False)):
             best, seconds = timed(
                 lambda: best_order(pop, state, skip=skip, max_seconds=args.decision_seconds),
-                repeat=args.repeat, reset=pop.landmark_cache.clear)
+                repeat=args.repeat, reset=getattr(pop, "landmark_cache", {}).clear)
             row.update({f"{label}_ms": seconds * 1e3, f"{label}_expanded": best.expanded,
                         f"{label}_complete": best.complete,
                         f"{label}_q": None if best.order is None else best.order.q})

@@ -4,7 +4,11 @@ max-probability choice of Phase 3.
 :func:`generate_plans` is Algorithm 1: depth-first ORDERNODES from the current state, with
 VALIDNODES, the skipping of the nodes ordered before the chosen one, and the three
 backtracking conditions. :func:`best_order` answers the dispatcher's question (the order with
-maximum Q and its first node) by best-first search, without enumerating.
+maximum Q and its first node) by best-first search, without enumerating. With uncertain
+beliefs its bound counts the propositions every valid order must pay for
+(:meth:`OrderSearch.landmarks`: h^2 and counting on the plan's nodes, compiled with numba;
+e.g. each machine an order must switch on or load at, once), which the delete relaxation
+misses when one load would serve several deliveries.
 
 Resolved here, where the paper leaves it open (the defaults are the paper's reading):
 
@@ -808,36 +812,16 @@ class _TaskEncoding:
         blocks = _FactBlocks(p, _bits_of(conditioned), _bits_of(p.goal_pos | p.goal_neg), skip)
         self.kind, self.index = blocks.kind, blocks.index
         self.n_facts = len(self.kind) + 1  # the last: "the proposition tested is certain"
+        self.nodes = np.array(nodes, dtype=np.int64)
         pred = np.array([_bool_bits(p.pred[a], n) for a in range(n)]).reshape(n, n)
-        rows = np.array(nodes, dtype=np.int64)
-        before = pred[rows]  # [k, b]: b is ordered before the k-th action
-        is_end = p.kinds[:n] == END
-        is_start = p.kinds[:n] == START
-        k_all = np.arange(len(nodes))
-        lit = _LiteralRows(blocks, p, nodes)
-        ends, starts = k_all[is_end[rows]], k_all[is_start[rows]]
-        pre = [lit(0, "pos"), lit(1, "neg"), (ends, blocks.executing[rows[ends]]),
-               (k_all, blocks.available[rows]), _pairs_of(before & is_end, blocks.idle)]
-        adds = [lit(0, "add"), lit(2, "add"), lit(1, "kept"), lit(3, "kept"),
-                (starts, blocks.executing[p.partner[rows[starts]]]),
-                (ends, blocks.idle[rows[ends]])]
-        dels = [lit(1, "add"), lit(3, "add"), lit(0, "kept"), lit(2, "kept"),
-                (k_all, blocks.available[rows]), (starts, blocks.idle[p.partner[rows[starts]]]),
-                (ends, blocks.executing[rows[ends]])]
-        if skip:  # the nodes it skips, with the ends of the starts it skips
-            skipped = before.copy()
-            skipped[:, p.partner[is_start]] |= before[:, is_start]
-            dels.append(_pairs_of(skipped, blocks.available))
-        else:
-            pre.append(_pairs_of(before, blocks.done))
-            adds.append((k_all, blocks.done[rows]))
-        self.nodes = rows
-        goal_pos = np.array(_bits_of(p.goal_pos), dtype=np.int64)
-        goal_neg = np.array(_bits_of(p.goal_neg), dtype=np.int64)
-        self.goal = np.concatenate((blocks.literals(2, goal_pos), blocks.literals(3, goal_neg)))
+        actions = _Actions(p, self.nodes, pred[self.nodes], _LiteralRows(blocks, p, nodes))
+        pre, adds, dels = actions.conditions(blocks, skip), *actions.effects(blocks, skip)
         self.pre_csr = _csr_of_pairs(pre, len(nodes))
         self.add_csr = _csr_of_pairs(adds, len(nodes))
         self.del_csr = _csr_of_pairs(dels, len(nodes))
+        goal_pos = np.array(_bits_of(p.goal_pos), dtype=np.int64)
+        goal_neg = np.array(_bits_of(p.goal_neg), dtype=np.int64)
+        self.goal = np.concatenate((blocks.literals(2, goal_pos), blocks.literals(3, goal_neg)))
         self._pairs = blocks.pairs
         self._conditions_on = _NodeBits(p.pos, p.neg, nodes)
         self._effects_on = _NodeBits(p.add, p.delete, nodes)
@@ -884,6 +868,53 @@ class _TaskEncoding:
                           gate_add, *self.del_csr)
         return not _refuted(reach, init, self.goal, *self.pre_csr, gate_pre, *self.add_csr,
                             gate_add, *self.del_csr, complement)
+
+
+class _Actions:
+    """The conditions and effects of the encoding's actions (the plan's nodes ``rows``) as
+    lists of (action index, fact id) arrays, for :func:`_csr_of_pairs`. ``before[k, b]``:
+    node ``b`` is ordered before the ``k``-th action."""
+
+    def __init__(self, p: OrderProblem, rows: np.ndarray, before: np.ndarray,
+                 lit: "_LiteralRows"):
+        n = p.num_nodes
+        self.rows, self.before, self.lit = rows, before, lit
+        self.is_end, self.is_start = p.kinds[:n] == END, p.kinds[:n] == START
+        self.partner = p.partner
+        index = np.arange(len(rows))
+        self.all = index
+        self.ends, self.starts = index[self.is_end[rows]], index[self.is_start[rows]]
+
+    def conditions(self, blocks: "_FactBlocks", skip: bool):
+        """Condition literals; an end node its action executing; itself available; every end
+        node before it not executing; without skipping every node before it done."""
+        lit, rows, ends = self.lit, self.rows, self.ends
+        pre = [lit(0, "pos"), lit(1, "neg"), (ends, blocks.executing[rows[ends]]),
+               (self.all, blocks.available[rows]),
+               _pairs_of(self.before & self.is_end, blocks.idle)]
+        if not skip:
+            pre.append(_pairs_of(self.before, blocks.done))
+        return pre
+
+    def effects(self, blocks: "_FactBlocks", skip: bool):
+        """(adds, deletes): literals (delete before add); a start makes its action executing,
+        an end not; a node is no longer available, nor with skipping are the nodes ordered
+        before it (and the ends of the starts among them); without skipping it is done."""
+        lit, rows, starts, ends = self.lit, self.rows, self.starts, self.ends
+        adds = [lit(0, "add"), lit(2, "add"), lit(1, "kept"), lit(3, "kept"),
+                (starts, blocks.executing[self.partner[rows[starts]]]),
+                (ends, blocks.idle[rows[ends]])]
+        dels = [lit(1, "add"), lit(3, "add"), lit(0, "kept"), lit(2, "kept"),
+                (self.all, blocks.available[rows]),
+                (starts, blocks.idle[self.partner[rows[starts]]]),
+                (ends, blocks.executing[rows[ends]])]
+        if skip:
+            skipped = self.before.copy()
+            skipped[:, self.partner[self.is_start]] |= self.before[:, self.is_start]
+            dels.append(_pairs_of(skipped, blocks.available))
+        else:
+            adds.append((self.all, blocks.done[rows]))
+        return adds, dels
 
 
 class _FactBlocks:
@@ -1001,10 +1032,11 @@ class _NodeBits:
         return out
 
 
-_DEBRUIJN = np.uint64(0x022FDD63CC95386D)  # the index of a power of two by a table lookup
+# the index of a power of two by a table lookup (de Bruijn multiplication)
+_DEBRUIJN = np.uint64(0x022FDD63CC95386D)
 _DEBRUIJN_INDEX = np.zeros(64, dtype=np.int64)
-for _i in range(64):
-    _DEBRUIJN_INDEX[((0x022FDD63CC95386D << _i) & (2 ** 64 - 1)) >> 58] = _i
+_DEBRUIJN_INDEX[[((0x022FDD63CC95386D << i) & (2 ** 64 - 1)) >> 58 for i in range(64)]] = \
+    np.arange(64)
 
 
 @njit(cache=True)
@@ -1308,7 +1340,9 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
     popped (their Q is known from the parent), so a queued node costs no network copy.
 
     With uncertain beliefs it is A*: ``f = Q x`` :meth:`OrderSearch.relaxed_bound`, an
-    admissible bound on what the rest of the order can still multiply in, so that partial
+    admissible bound on what the rest of the order can still multiply in (per uncertain
+    proposition every valid order must pay for, the cheapest factor, unless F paid it; LM-cut
+    on the delete relaxation for the other uncertain propositions), so that partial
     orders that cannot beat the optimum are not expanded (lazily: a child is queued with its
     parent's f and re-queued with its own when popped). The lexicographic tie-break argument
     holds for f as for Q. Without uncertainty (or with ``psi``/``goal_uses_rho``) f is Q.
