@@ -129,7 +129,7 @@ def main() -> None:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    plot(rows, out)
+    plot(rows, out, enumerated=args.enum_seconds > 0)
 
     print()
     print(f"# orders benchmark, {time.strftime('%Y-%m-%d')}, {platform.machine()}, "
@@ -183,7 +183,8 @@ def decision_cell(b, label: str) -> str:
             f"({sum(fast(r, label) for r in b)}/{len(b)})")
 
 
-def plot(rows, out: Path) -> None:
+def plot(rows, out: Path, enumerated: bool = True) -> None:
+    """Figure 4b (times vs plan size) and, with the enumeration, 4c (vs valid orders)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -191,7 +192,9 @@ def plot(rows, out: Path) -> None:
 
     nodes = np.array([r["nodes"] for r in rows])
     fig, ax = plt.subplots(figsize=(6, 4))
-    ax.scatter(nodes, [r["enumerate_s"] for r in rows], s=10, label="enumerate all orders (s)")
+    if enumerated:
+        ax.scatter(nodes, [r["enumerate_s"] for r in rows], s=10,
+                   label="enumerate all orders (s)")
     ax.scatter(nodes, [r["decision_ms"] / 1e3 for r in rows], s=10,
                label="max-probability decision (s)")
     ax.scatter(nodes, [r["build_ms"] / 1e3 for r in rows], s=10, label="build adaptable POP (s)")
@@ -203,6 +206,8 @@ def plot(rows, out: Path) -> None:
     fig.tight_layout()
     fig.savefig(out / "orders_time_vs_nodes.png", dpi=120)
     plt.close(fig)
+    if not enumerated:
+        return
 
     fig, ax = plt.subplots(figsize=(6, 4))
     complete = [r for r in rows if r["complete"] and r["orders"] > 0]
