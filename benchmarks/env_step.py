@@ -39,7 +39,9 @@ def main() -> None:
     warm_up_time = time.perf_counter() - began
     step_time = repair_time = 0.0
     steps = repairs = 0
+    latencies = []
     successes = 0
+    clock_limited = 0
     per_episode = []
     for ep in range(args.episodes):
         obs, info = env.reset(seed=args.seed + ep)
@@ -58,6 +60,7 @@ def main() -> None:
             if action == env.REPAIR:
                 repair_time += elapsed
                 repairs += 1
+                latencies.append(elapsed)
             else:
                 step_time += elapsed
                 steps += 1
@@ -65,6 +68,7 @@ def main() -> None:
                 ep_time += elapsed
             done = terminated or truncated
         successes += info["success"]
+        clock_limited += int(info.get("clock_limited", 0))
         per_episode.append(ep_steps / ep_time if ep_time else 0.0)
 
     joint_steps, joint_time, joint_repairs = multi_agent(args.episodes, args.seed)
@@ -86,7 +90,12 @@ def main() -> None:
     print(f"| steps without repair | {steps} |")
     print(f"| steps/s (repairs excluded) | {steps / step_time:,.0f} |")
     print(f"| steps/s per episode, median | {statistics.median(per_episode):,.0f} |")
-    print(f"| repairs | {repairs}, {repair_time / max(1, repairs) * 1e3:.1f} ms mean |")
+    lat = np.array(latencies or [0.0]) * 1e3
+    print(f"| repairs | {repairs}, {lat.mean():.1f} ms mean, median {np.median(lat):.1f}, "
+          f"p90 {np.percentile(lat, 90):.1f}, max {lat.max():.1f} ms |")
+    print(f"| **steps/s with repairs included** | **{steps / (step_time + repair_time):,.0f}** "
+          f"({steps} steps in {step_time + repair_time:.1f} s) |")
+    print(f"| planner calls that met the wall-clock safety net | {clock_limited} |")
     print(f"| warm-up episode, untimed above (kernels loaded or compiled) | {warm_up_time:.2f} s |")
     print(f"| memory of one env after reset (tracemalloc) | {current / 2**20:.1f} MiB "
           f"(peak {peak / 2**20:.1f} MiB) |")

@@ -1,10 +1,11 @@
 """Compile and plan time per paper-suite task, for each planner; prints a Markdown table.
 
-    python benchmarks/planning.py [--planners kairos,lpg] [--time-limit 30]
+    python benchmarks/planning.py [--planners best,portfolio,kairos,lpg] [--time-limit 30]
 
 Compile = PDDLReader parse + grounding + compilation (no cache). Plan = one planner call
 (no plan cache) including the worker round trip and epsilon separation; every plan is
-validated with unified-planning's validator (not timed).
+validated with unified-planning's validator (not timed). "deadline ratio": the plan's
+makespan over the task's deadline, worst of the nine deadline tasks (issue #19's target: 0.8).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ warnings.filterwarnings("ignore")
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--planners", default="kairos,lpg")
+    parser.add_argument("--planners", default="best,portfolio,kairos,lpg")
     parser.add_argument("--time-limit", type=float, default=30.0)
     args = parser.parse_args()
 
@@ -40,15 +41,19 @@ def main() -> None:
     rows = {}
     for planner in planners:
         times, steps, makespans, solved, valid = [], [], [], 0, 0
-        for task in tasks:
+        ratios, clock = [], 0
+        for entry, task in zip(entries, tasks):
             result = plan_task(task, planner, args.time_limit, use_cache=False)
             times.append(result.time)
+            clock += bool(result.clock_limited)
+            if result.solved and entry.deadline:
+                ratios.append(result.plan.makespan / entry.deadline)
             if result.solved:
                 solved += 1
                 valid += validate(task, result.plan).valid
                 steps.append(len(result.plan))
                 makespans.append(result.plan.makespan)
-        rows[planner] = (times, steps, makespans, solved, valid)
+        rows[planner] = (times, steps, makespans, solved, valid, ratios, clock)
 
     print(f"# planexec planning benchmark, {time.strftime('%Y-%m-%d')}, "
           f"{platform.processor() or platform.machine()}, python {platform.python_version()}")
@@ -58,13 +63,14 @@ def main() -> None:
           f"{max(len(t.actions) for t in tasks)}")
     print()
     print("| planner | solved | valid | plan time median (s) | plan time max (s) "
-          "| steps median / max | makespan median / max |")
-    print("|---|---|---|---|---|---|---|")
-    for planner, (times, steps, makespans, solved, valid) in rows.items():
+          "| steps median / max | makespan median / max | deadline ratio max | clock-limited |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for planner, (times, steps, makespans, solved, valid, ratios, clock) in rows.items():
         print(f"| {planner} | {solved}/{len(tasks)} | {valid}/{solved} "
               f"| {statistics.median(times):.3f} | {max(times):.3f} "
               f"| {statistics.median(steps):.0f} / {max(steps)} "
-              f"| {statistics.median(makespans):.1f} / {max(makespans):.1f} |")
+              f"| {statistics.median(makespans):.1f} / {max(makespans):.1f} "
+              f"| {max(ratios, default=float('nan')):.2f} | {clock} |")
 
 
 if __name__ == "__main__":

@@ -65,19 +65,24 @@ class PortfolioPlanner:
     Args:
         members: planner objects (default: effort-bounded LPG-td, then Kairos' ``goals``
             preset bounded to its first phase, :func:`bounded_kairos`).
+        eliminate: remove single steps whose removal leaves the plan valid (greedy action
+            elimination without pairs: about 4% of a repair's time on the env_step workload,
+            where pairs would cost about 50%).
     """
 
     name = "portfolio"
     supports_max_steps = True
 
-    def __init__(self, members: Optional[Sequence] = None):
+    def __init__(self, members: Optional[Sequence] = None, eliminate: bool = True):
+        self.eliminate = bool(eliminate)
         self.members = list(members) if members is not None else [bounded_lpg(),
                                                                   bounded_kairos()]
         if not self.members:
             raise ValueError("members: give at least one planner")
 
     def settings(self) -> Dict:
-        return {"members": [[m.name, m.settings()] for m in self.members]}
+        return {"members": [[m.name, m.settings()] for m in self.members],
+                "eliminate": self.eliminate}
 
     def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
                    epsilon: Optional[float] = None,
@@ -99,6 +104,12 @@ class PortfolioPlanner:
                                                         **extra),
                               domain_text, problem_text, eps)
             clock |= bool(result.clock_limited)
+            if result.solved and self.eliminate:
+                from .eliminate import eliminate_actions
+
+                result = replace(result, plan=eliminate_actions(
+                    result.plan, lambda plan: bool(check_texts(domain_text, problem_text, plan,
+                                                               eps)), pairs=False))
             if result.solved and (max_steps is None or len(result.plan.steps) <= max_steps):
                 return replace(result, planner=self.name, time=time.perf_counter() - began,
                                settings=self.settings(), clock_limited=clock,
