@@ -96,7 +96,7 @@ class PlannerRepairer:
     name = "planner"
     needs_idle = True
 
-    def __init__(self, planner="kairos", time_limit: float = 10.0,
+    def __init__(self, planner="portfolio", time_limit: float = 10.0,
                  cache: Optional[PlanCache] = None, epsilon: float = 0.001,
                  validate_plans: Optional[bool] = None):
         self.planner = make_planner(planner) if isinstance(planner, str) else planner
@@ -171,21 +171,57 @@ class PlannerRepairer:
 
 
 class ReplanRepairer(PlannerRepairer):
-    """Replans from scratch from the current state with a planner (default Kairos).
+    """Replans from the current state with a planner (default: the portfolio).
 
     It plans from a consistent state: ``needs_idle`` makes the executor let the executing
     actions finish first (``baselines.replanner.SituatedReplanRepairer`` does not wait: paper
     001). Future TILs are shifted to the new time origin; past ones are dropped.
 
-    Args: as :class:`PlannerRepairer`.
+    The cheapest sufficient repair comes first (``reuse``): the rest of the current plan (its
+    steps not started, a failed step included, in planned order), re-timed from now
+    (:func:`~planexec_env.task.sequential.retime`), when Kairos' validator says it still
+    solves the problem from the current state, deadlines included; the planner otherwise.
+
+    Args: as :class:`PlannerRepairer`; reuse: try the rest of the current plan first.
     """
 
     name = "replan"
     needs_idle = True
+
+    def __init__(self, *args, reuse: bool = True, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.reuse = bool(reuse)
 
     def repair(self, request: RepairRequest) -> RepairResult:
         if request.running:
             return RepairResult(None, "replanning needs every action finished first")
         text = problem_text(request.task, request.props, request.values,
                             tils=request.relative_tils(), name=f"{request.task.name}_replan")
+        if self.reuse:
+            reused = self.reuse_pending(request, text)
+            if reused is not None:
+                return reused
         return self.solve(request.task, request.task.domain_pddl, text, request.max_steps)
+
+    def reuse_pending(self, request: RepairRequest, text: str) -> Optional[RepairResult]:
+        """The rest of the current plan re-timed from now, if it solves ``text``; else None."""
+        import time
+
+        from ..planning.validate import check_texts
+        from ..task.sequential import retime
+
+        if not request.pending or (request.max_steps is not None
+                                   and len(request.pending) > request.max_steps):
+            return None
+        began = time.perf_counter()
+        plan = retime(request.task, request.pending, self.epsilon, values=request.values)
+        result = self.map_plan(request.task, PlannerResult(
+            PlanStatus.SOLVED, plan, "reuse", reason="the rest of the plan",
+            clock_limited=False), plan)
+        if not result.ok or not check_texts(request.task.domain_pddl, text, result.plan,
+                                            self.epsilon):
+            return None
+        elapsed = time.perf_counter() - began
+        result.compute_time = elapsed
+        result.planner_result = replace(result.planner_result, time=elapsed)
+        return result
