@@ -1,0 +1,95 @@
+"""The repair fast path (the rest of the current plan, re-timed from now) against the
+reference path (the planner) on the repair problems of real episodes: every answer is valid
+under unified-planning's validator, the fast path answers only when the rest of the plan
+still solves the problem, and otherwise both paths return the same plan."""
+
+import numpy as np
+import pytest
+
+from planexec_env.envs import make_delivery_env
+from planexec_env.planning import PlanCache
+from planexec_env.planning.validate import validate_texts
+from planexec_env.sim import ReplanRepairer
+from planexec_env.task.writer import problem_text
+
+
+class _Recorder:
+    """The env's repairer, recording every request it gets."""
+
+    def __init__(self, inner):
+        self.inner, self.requests = inner, []
+        self.name, self.needs_idle = inner.name, inner.needs_idle
+
+    def repair(self, request):
+        self.requests.append(request)
+        return self.inner.repair(request)
+
+
+@pytest.fixture(scope="module")
+def repair_requests():
+    """Requests of a random masked policy's episodes on three suite tasks (fixed seeds)."""
+    requests = []
+    for task in ("delivery_00", "delivery_07", "delivery_deadline_01"):
+        env = make_delivery_env("paper", task=task)
+        recorder = _Recorder(env.repairer)
+        env.repairer = recorder
+        rng = np.random.default_rng(0)
+        for seed in range(4):
+            _, info = env.reset(seed=seed)
+            env.executor.repairer = recorder
+            done = False
+            while not done:
+                valid = np.flatnonzero(env.action_masks()[:env.REPAIR])
+                action = env.REPAIR if info["triggers"] or not len(valid) else int(
+                    rng.choice(valid))
+                _, _, terminated, truncated, info = env.step(action)
+                done = terminated or truncated
+        requests += recorder.requests
+    assert len(requests) >= 10
+    return requests
+
+
+def _text(request):
+    return problem_text(request.task, request.props, request.values,
+                        tils=request.relative_tils(), name=f"{request.task.name}_replan")
+
+
+def test_fast_and_reference_paths_agree(repair_requests):
+    fast = ReplanRepairer("portfolio", 30.0, cache=PlanCache())
+    reference = ReplanRepairer("portfolio", 30.0, cache=PlanCache(), reuse=False)
+    reused = planned = 0
+    for request in repair_requests:
+        text = _text(request)
+        a, b = fast.repair(request), reference.repair(request)
+        assert b.planner_result is None or b.planner_result.planner == "portfolio"
+        if a.ok and a.planner_result.planner == "reuse":
+            reused += 1
+            assert validate_texts(request.task.domain_pddl, text, a.plan)
+            assert [s.name for s in a.plan.steps] == sorted(
+                [request.task.actions[k].name for k in request.pending],
+                key=[s.name for s in a.plan.steps].index)
+        else:
+            planned += 1
+            assert a.ok == b.ok and (not a.ok or a.plan == b.plan), (a.reason, b.reason)
+            if a.ok:
+                assert validate_texts(request.task.domain_pddl, text, a.plan)
+    assert reused > 0 and planned > 0
+
+
+def test_reuse_is_refused_exactly_when_unified_planning_rejects_the_rest(repair_requests):
+    from planexec_env.planning.schedule import separate
+    from planexec_env.task.sequential import retime
+
+    repairer = ReplanRepairer("portfolio", 30.0, cache=PlanCache())
+    refused = 0
+    for request in repair_requests:
+        if not request.pending:
+            continue
+        text = _text(request)
+        answer = repairer.reuse_pending(request, text)
+        rest = separate(request.task, retime(request.task, request.pending, 0.001,
+                                              values=request.values), 0.001)
+        assert (answer is not None) == bool(validate_texts(request.task.domain_pddl, text,
+                                                           rest))
+        refused += answer is None
+    assert refused > 0
