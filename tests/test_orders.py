@@ -12,6 +12,7 @@ from planexec_env.planning import TimeTriggeredPlan, separate
 from planexec_env.plans import (Order, OrderProblem, OrderState, argmax_order, best_order,
                                 build_plan_graph, generate_plans)
 from planexec_env.plans.graph import END, INSTANT, PLAN_START, START
+from planexec_env.plans.orders import OrderSearch
 from planexec_env.plans.stn import INF, weight_matrix
 from test_planning import PAPER_PLAN
 from test_stn import bellman_ford_consistent
@@ -325,3 +326,58 @@ def test_best_first_without_skipping_and_any_tie_ranks_equals_argmax(case, rnd):
     else:
         assert best is not None
         assert best.nodes == enumerated.nodes and best.q == enumerated.q
+
+
+@settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_plans(), st.booleans())
+def test_lookahead_drops_only_nodes_without_valid_orders(case, skip):
+    """best_order's lookahead (a node is dropped once the end of an executing action can no
+    longer follow F) against the enumeration: at every node of Algorithm 1's tree, a node it
+    drops is a prefix of no valid order, and the search with it returns the same order."""
+    problem, state = build(*case)
+    orders = generate_plans(problem, state, skip=skip).orders
+    plain = OrderSearch(problem, state, skip=skip)
+    ahead = OrderSearch(problem, state, skip=skip, lookahead=True)
+
+    def walk(node):
+        if plain.goal(node):
+            return
+        for q, a in plain.valid_nodes(node):
+            child = plain.child(node, a, q)
+            if child is None:
+                continue
+            if ahead.child(node, a, q) is None:
+                k = len(child.seq)
+                assert not any(o.nodes[:k] == child.seq for o in orders), child.seq
+            walk(child)
+
+    walk(plain.root())
+    enumerated = argmax_order(orders, problem)
+    for lookahead in (False, True):
+        best = best_order(problem, state, skip=skip, lookahead=lookahead).order
+        assert (best is None) == (enumerated is None)
+        if best is not None:
+            assert best.nodes == enumerated.nodes and best.q == enumerated.q
+
+
+def test_lookahead_stops_interleaving_behind_a_late_end():
+    """An action that must end within 0.5 of its start, and a chain of four instantaneous
+    nodes 1 apart that the schedule (the tie ranks) puts before its end and the POP does not
+    order with the action: once two of them follow the start, the end cannot, and the
+    lookahead drops that node instead of trying the rest of the chain first."""
+    n = 7  # 0 plan start, 1/2 the action, 3..6 instants
+    kinds = [PLAN_START, START, END] + [INSTANT] * 4
+    partner = [-1, 2, 1, -1, -1, -1, -1]
+    cons = [(1, 2, 0.0, 0.5)] + [(a, a + 1, 1.0, INF) for a in range(3, 6)]
+    add = [0, 0, bits(0), 0, 0, 0, bits(1)]
+    problem = OrderProblem(np.array(kinds, dtype=np.int8), np.array(partner, dtype=np.int32),
+                           [0] * n, [0] * n, add, [0] * n, bits(0, 1), 0,
+                           weights=weight_matrix(n, cons),
+                           times=np.array([0.0, 0.0, 10.0, 1.0, 2.0, 3.0, 4.0]))
+    state = OrderState.deterministic(0, 2)
+    for skip in (True, False):
+        enumerated = argmax_order(generate_plans(problem, state, skip=skip).orders, problem)
+        plain = best_order(problem, state, skip=skip, lookahead=False)
+        ahead = best_order(problem, state, skip=skip)
+        assert plain.order.nodes == ahead.order.nodes == enumerated.nodes
+        assert ahead.expanded < plain.expanded, (ahead.expanded, plain.expanded)

@@ -251,12 +251,17 @@ class OrderSearch:
         skip: allow choosing a node with open nodes ordered before it, which are then
             skipped (Algorithm 1, the default). ``False`` keeps to what DispatchEnv's mask
             allows: every predecessor done first.
+        lookahead: :meth:`child` also rejects a choice after which the end of some executing
+            action can no longer be appended (:meth:`_ends_can_follow`): such a node has no
+            valid order below it. Off for Algorithm 1 (:func:`generate_plans`, the oracle);
+            :func:`best_order` turns it on.
     """
 
     def __init__(self, problem: OrderProblem, state: OrderState, threshold: float = 0.0,
                  psi: Optional[Dict[int, Dict[int, float]]] = None, goal_uses_rho: bool = False,
-                 order_epsilon: float = 0.0, skip: bool = True):
+                 order_epsilon: float = 0.0, skip: bool = True, lookahead: bool = False):
         self.skip = skip
+        self.lookahead = lookahead
         self.p = problem
         self.state = state
         self.threshold = threshold
@@ -719,8 +724,31 @@ class OrderSearch:
         if node.valid is None:
             self.valid_nodes(node)
         paid = node.paid | ((p.pos[a] | p.neg[a]) & ~(node.one | node.zero))
-        return _Node(node.seq + (a,), open_, props, rho, one, zero, values, pending,
-                     node.q * q, d, slot, node.valid, recheck, paid)
+        out = _Node(node.seq + (a,), open_, props, rho, one, zero, values, pending,
+                    node.q * q, d, slot, node.valid, recheck, paid)
+        if self.lookahead and not self._ends_can_follow(out):
+            return None
+        return out
+
+    def _ends_can_follow(self, node: _Node) -> bool:
+        """Whether the end of every executing action could be appended to F now (the
+        lookahead of :func:`best_order`).
+
+        Every goal of the search below ``node`` appends each pending end ``e``: the goal
+        test requires no action executing, and an end is never skipped (neither rule lets a
+        choice skip the end of an executing action). Appending ``e`` after more nodes ``X``
+        only adds constraints: the network of ``F + X + e`` has every edge of ``F + e``'s
+        (both node sets' edges of the POP) and its order implies ``F``'s last node before
+        ``e``. So if ``F + e`` is inconsistent now, no order extending F is valid, and the
+        node can be dropped without changing what the search returns (it has no goal below).
+        """
+        x = node.pending
+        while x:
+            low = x & -x
+            x ^= low
+            if self._append(node, low.bit_length() - 1)[0] is None:
+                return False
+        return True
 
     def _append(self, node: _Node, a: int):
         """Appends ``a`` to F and re-establishes the earliest schedule of F.
@@ -1331,7 +1359,7 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
                goal_uses_rho: bool = False, order_epsilon: float = 0.0,
                max_expansions: Optional[int] = None,
                max_seconds: Optional[float] = None, skip: bool = True,
-               tie_rank: Optional[Sequence[int]] = None) -> BestOrder:
+               tie_rank: Optional[Sequence[int]] = None, lookahead: bool = True) -> BestOrder:
     """The valid order with maximum Q (and so the node to dispatch), by best-first search.
 
     Q only decreases along a path (each factor is at most 1), so expanding search nodes by
@@ -1349,11 +1377,20 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
     ``max_expansions``/``max_seconds`` stop the search: ``complete`` is then False.
     ``tie_rank`` replaces the problem's schedule ranks in the tie-break (an executor passes
     ranks by the nodes' expected times now, see ``Executor.tie_rank``).
+
+    ``lookahead`` (default on) drops a search node as soon as the end of an executing action
+    can no longer be appended to F (:meth:`OrderSearch._ends_can_follow`): no goal lies below
+    it, so the first goal popped, and the answer, are the same as without; the search just
+    does not try every interleaving of the nodes that could still come before that end (a
+    37-node delivery decision: 5975 expansions, 0.8 s, down to 37). Fewer expansions also
+    mean that a decision the ``max_expansions`` bound used to stop may now finish (with the
+    answer an unbounded search gives).
     """
     import time
 
     stop_at = None if max_seconds is None else time.perf_counter() + max_seconds
-    search = OrderSearch(problem, state, threshold, psi, goal_uses_rho, order_epsilon, skip)
+    search = OrderSearch(problem, state, threshold, psi, goal_uses_rho, order_epsilon, skip,
+                         lookahead)
     informed = not psi and not goal_uses_rho
 
     def bound(node) -> float:
