@@ -331,9 +331,11 @@ def test_best_first_without_skipping_and_any_tie_ranks_equals_argmax(case, rnd):
 @settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(random_plans(), st.booleans())
 def test_lookahead_drops_only_nodes_without_valid_orders(case, skip):
-    """best_order's lookahead (a node is dropped once the end of an executing action can no
-    longer follow F) against the enumeration: at every node of Algorithm 1's tree, a node it
-    drops is a prefix of no valid order, and the search with it returns the same order."""
+    """best_order's lookahead (a node is dropped once the end of an executing action, or the
+    nodes every goal below needs, can no longer follow F) against the enumeration: at every
+    node of Algorithm 1's tree, the needed nodes are in every valid order below it (after the
+    adders they wait for), a node it drops is a prefix of no valid order, and the search with
+    it returns the same order."""
     problem, state = build(*case)
     orders = generate_plans(problem, state, skip=skip).orders
     plain = OrderSearch(problem, state, skip=skip)
@@ -346,9 +348,17 @@ def test_lookahead_drops_only_nodes_without_valid_orders(case, skip):
             child = plain.child(node, a, q)
             if child is None:
                 continue
+            k = len(child.seq)
+            below = [o.nodes[k:] for o in orders if o.nodes[:k] == child.seq]
             if ahead.child(node, a, q) is None:
-                k = len(child.seq)
-                assert not any(o.nodes[:k] == child.seq for o in orders), child.seq
+                assert not below, child.seq
+            needed = ahead._needed(child)
+            if needed < 0:
+                assert not below, child.seq
+            for rest in below:  # every valid order below appends the needed nodes,
+                assert all(needed >> b & 1 == 0 or b in rest for b in range(1, 8)), rest
+                for u, e in ahead._before:  # each after the only adder it waits for
+                    assert rest.index(u) < rest.index(e), (rest, u, e)
             walk(child)
 
     walk(plain.root())

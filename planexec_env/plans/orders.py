@@ -297,6 +297,10 @@ class OrderSearch:
         self._landmarks: Optional[int] = None  # landmark propositions, found on first use
         self._unproved = 0  # uncertain propositions with conditions that are not landmarks
         self._users_by_sign = None
+        self._adders_of: Optional[List[int]] = None  # per proposition, its adders' bitset
+        self._deleters_of: Optional[List[int]] = None
+        self._lb_array = self._ub_array = None  # lb and ub as arrays, for the lookahead
+        self._before: List[Tuple[int, int]] = []  # (adder, needer) pairs of _needed
 
     # --- admissible bound for best_order --------------------------------------------------
 
@@ -726,9 +730,107 @@ class OrderSearch:
         paid = node.paid | ((p.pos[a] | p.neg[a]) & ~(node.one | node.zero))
         out = _Node(node.seq + (a,), open_, props, rho, one, zero, values, pending,
                     node.q * q, d, slot, node.valid, recheck, paid)
-        if self.lookahead and not self._ends_can_follow(out):
+        if self.lookahead and not (self._ends_can_follow(out) and self._needed_can_follow(out)):
             return None
         return out
+
+    def _needed(self, node: _Node) -> int:
+        """Open nodes every goal below ``node`` appends (a bitset; -1: the goal cannot be
+        reached at all): the pending ends, the only open adder of a goal proposition P lacks
+        (none: -1), the partner of a needed node when it is open (an end needs its start
+        executing, a start's end must follow it), without skipping the open nodes the plan
+        orders before a needed node (no choice may skip them), and without ``psi`` the only
+        other open adder of a proposition with belief 0 that a needed node has a condition on
+        (the only deleter for a condition "not p" with belief 1; none: -1): VALIDNODES gives
+        that node q = 0 until some node sets the belief, and only effects do. Such an adder
+        must come before the node that needs it: those pairs are left in ``self._before``."""
+        p = self.p
+        open_ = node.open
+        needed = node.pending
+        before = self._before
+        before.clear()
+        adders = self._adders()
+        x = p.goal_pos & ~node.props
+        while x:
+            low = x & -x
+            x ^= low
+            by = adders[low.bit_length() - 1] & open_
+            if not by:
+                return -1
+            if not by & (by - 1):
+                needed |= by
+        deleters = self._deleters()
+        exact = not self.psi  # without psi a belief changes only by effects, to 0 or 1
+        todo = needed
+        while todo:
+            low = todo & -todo
+            todo ^= low
+            e = low.bit_length() - 1
+            more = 1 << int(p.partner[e]) if p.partner[e] > 0 else 0
+            if not self.skip:
+                more |= p.pred[e]
+            if exact:  # a condition with belief 0 (1 for "not p") needs an adder (deleter)
+                for bits, makers in ((p.pos[e] & node.zero, adders),
+                                     (p.neg[e] & node.one, deleters)):
+                    while bits:
+                        lowest = bits & -bits
+                        bits ^= lowest
+                        by = makers[lowest.bit_length() - 1] & open_ & ~low
+                        if not by:
+                            return -1
+                        if not by & (by - 1):
+                            more |= by
+                            before.append((by.bit_length() - 1, e))
+            more &= open_ & ~needed
+            needed |= more
+            todo |= more
+        return needed
+
+    def _adders(self) -> List[int]:
+        """Per proposition, the bitset of the nodes that add it."""
+        if self._adders_of is None:
+            self._adders_of = self._by_prop(self.add_list)
+        return self._adders_of
+
+    def _deleters(self) -> List[int]:
+        """Per proposition, the bitset of the nodes that delete it and do not add it."""
+        if self._deleters_of is None:
+            p = self.p
+            self._deleters_of = self._by_prop(
+                [_bits_of(p.delete[a] & ~p.add[a]) for a in range(p.num_nodes)])
+        return self._deleters_of
+
+    def _by_prop(self, lists) -> List[int]:
+        out = [0] * len(self.state.rho)
+        for a in range(1, self.p.num_nodes):
+            for i in lists[a]:
+                out[i] |= 1 << a
+        return out
+
+    def _needed_can_follow(self, node: _Node) -> bool:
+        """Whether the nodes of :meth:`_needed` can all come after F together.
+
+        Every valid order below ``node`` appends each of them after F, so its network has the
+        constraints of F (its order included), the POP's edges among F and those nodes, each
+        of them no earlier than F's last node (plus the order epsilon), the only adder of a
+        belief a needed node's condition waits for no later than that node (the pairs of
+        :meth:`_needed`, again plus the epsilon) and the unary bounds from the plan start and
+        the executed nodes; if these are inconsistent (their least solution,
+        :func:`_least_solution_fails`), no order below ``node`` is valid."""
+        needed = self._needed(node)
+        if needed < 0:
+            return False
+        if not needed & ~node.pending:
+            return True  # nothing beyond the pending ends, which _ends_can_follow checked
+        if self._lb_array is None:
+            self._lb_array = np.array(self.lb, dtype=np.float64)
+            self._ub_array = np.array(self.ub, dtype=np.float64)
+        seq = np.array(node.seq, dtype=np.int64)
+        later = np.array(_bits_of(needed), dtype=np.int64)
+        before = np.array(self._before, dtype=np.int64).reshape(-1, 2)
+        return not _least_solution_fails(self.p.weights, self._lb_array, self._ub_array, seq,
+                                         np.array(node.d, dtype=np.float64), later, before,
+                                         self.order_epsilon)
 
     def _ends_can_follow(self, node: _Node) -> bool:
         """Whether the end of every executing action could be appended to F now (the
@@ -804,6 +906,88 @@ class OrderSearch:
         times[s] = value
         work.append(y)
         return True
+
+
+@njit(cache=True)
+def _least_solution_fails(w, lb, ub, seq, times, later, before, eps) -> bool:
+    """Whether the network of :meth:`OrderSearch._needed_can_follow` is inconsistent.
+
+    Variables: F (``seq``, in order, its least solution ``times`` as the starting point) and
+    the nodes ``later``, unordered among themselves, each at least ``eps`` after F's last
+    node. Constraints ``t(y) >= t(x) - w[y, x]`` for the POP's edges among them,
+    ``t(v) >= t(u) + eps`` for the rows ``(u, v)`` of ``before``, ``lb`` and ``ub`` per
+    node. Label correction with a FIFO queue from values below the least solution (F's own
+    least solution, ``lb`` and F's last node for the others): a value above its ``ub`` (by
+    more than 1e-9) or a node queued more often than there are variables (a positive cycle:
+    first-in-first-out correction queues each node at most once per round of Bellman-Ford)
+    proves it inconsistent.
+    """
+    k = seq.shape[0]
+    m = k + later.shape[0]
+    nodes = np.empty(m, dtype=np.int64)
+    index = np.full(w.shape[0], -1, dtype=np.int64)  # node -> its variable
+    t = np.empty(m, dtype=np.float64)
+    for i in range(k):
+        nodes[i] = seq[i]
+        t[i] = times[i]
+    last = times[k - 1] + eps if k else -np.inf
+    for j in range(later.shape[0]):
+        e = later[j]
+        nodes[k + j] = e
+        t[k + j] = max(lb[e], last)
+        if t[k + j] > ub[e] + 1e-9:
+            return True
+    for i in range(m):
+        index[nodes[i]] = i
+    queue = np.empty(m + 1, dtype=np.int64)  # a ring: each variable is queued at most once
+    queued = np.ones(m, dtype=np.bool_)
+    count = np.ones(m, dtype=np.int64)
+    ring = np.zeros(2, dtype=np.int64)  # head, size
+    for i in range(m):  # every variable once: F's constraints on the later nodes too
+        queue[i] = i
+    ring[1] = m
+    while ring[1]:
+        i = queue[ring[0]]
+        ring[0] = (ring[0] + 1) % (m + 1)
+        ring[1] -= 1
+        queued[i] = False
+        x = nodes[i]
+        t_x = t[i]
+        for j in range(m):  # t(x) - t(y) <= w[y, x]  ->  t(y) >= t(x) - w[y, x]
+            c = w[nodes[j], x]
+            if j != i and c != np.inf and _lift(j, t_x - c, t, ub, nodes, queue, queued,
+                                                count, ring):
+                return True
+        # the order: F's next node, or after F's last every later node
+        lo, hi = (i + 1, i + 2) if i < k - 1 else ((k, m) if i == k - 1 else (0, 0))
+        for j in range(lo, hi):
+            if _lift(j, t_x + eps, t, ub, nodes, queue, queued, count, ring):
+                return True
+        for r in range(before.shape[0]):
+            if before[r, 0] == x and _lift(index[before[r, 1]], t_x + eps, t, ub, nodes,
+                                           queue, queued, count, ring):
+                return True
+    return False
+
+
+@njit(cache=True)
+def _lift(j, value, t, ub, nodes, queue, queued, count, ring) -> bool:
+    """Raises variable ``j`` of :func:`_least_solution_fails` to ``value`` if that is higher
+    (by more than 1e-12) and queues it; True when that proves the network inconsistent."""
+    if not value > t[j] + 1e-12:
+        return False
+    if value > ub[nodes[j]] + 1e-9:
+        return True
+    t[j] = value
+    if not queued[j]:
+        m = t.shape[0]
+        count[j] += 1
+        if count[j] > m + 2:
+            return True
+        queued[j] = True
+        queue[(ring[0] + ring[1]) % (m + 1)] = j
+        ring[1] += 1
+    return False
 
 
 def _landmark_cache(problem: OrderProblem) -> dict:
