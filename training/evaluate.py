@@ -315,6 +315,18 @@ def _run_in_worker(key: EpisodeKey):
         return key, None, f"{type(e).__name__}: {e}"
 
 
+def _plan_initial(name: str) -> str:
+    """In a worker: the initial plan of one suite task, into the on-disk plan cache (the
+    workers then share the planning of the suite instead of each planning all of it)."""
+    from planexec_env.domains.delivery.suite import load_suite
+    from planexec_env.planning import plan_task
+
+    config = _RUNNER.config
+    entry = next(e for e in load_suite(config.suite) if e.name == name)
+    plan_task(entry.task(), config.initial_planner, config.plan_time_limit)
+    return name
+
+
 def _local(config: EvalConfig, keys: Sequence[EpisodeKey], workers: int) -> Iterator:
     if workers <= 1:
         _init_worker(config)
@@ -323,8 +335,12 @@ def _local(config: EvalConfig, keys: Sequence[EpisodeKey], workers: int) -> Iter
         return
     import multiprocessing
 
+    from planexec_env.domains.delivery.suite import load_suite
+
     context = multiprocessing.get_context("spawn")
     with context.Pool(workers, initializer=_init_worker, initargs=(config,)) as pool:
+        for _ in pool.imap_unordered(_plan_initial, [e.name for e in load_suite(config.suite)]):
+            pass
         yield from pool.imap_unordered(_run_in_worker, keys, chunksize=1)
 
 
