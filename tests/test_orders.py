@@ -391,3 +391,29 @@ def test_lookahead_stops_interleaving_behind_a_late_end():
         ahead = best_order(problem, state, skip=skip)
         assert plain.order.nodes == ahead.order.nodes == enumerated.nodes
         assert ahead.expanded < plain.expanded, (ahead.expanded, plain.expanded)
+
+
+def test_recorded_decisions_replay_the_same():
+    """RO decisions recorded from real episodes (pickles of ``{"problem", "state", "kw", "q",
+    "nodes", "complete"}`` in the directory ``PLANEXEC_RO_RECORDINGS``; skipped without it):
+    every decision the recording's search finished gives the same Q and order again."""
+    import glob
+    import os
+    import pickle
+
+    folder = os.environ.get("PLANEXEC_RO_RECORDINGS")
+    if not folder:
+        pytest.skip("PLANEXEC_RO_RECORDINGS is not set")
+    files = sorted(glob.glob(os.path.join(folder, "*.pkl")))
+    assert files
+    for path in files:
+        with open(path, "rb") as f:
+            rec = pickle.load(f)
+        if not rec["complete"]:
+            continue
+        rec["problem"].landmark_cache = {}
+        best = best_order(rec["problem"], rec["state"], **rec["kw"])
+        assert best.complete, path
+        got = None if best.order is None else (best.order.q, best.order.nodes)
+        want = None if rec["nodes"] is None else (rec["q"], rec["nodes"])
+        assert got == want, path
