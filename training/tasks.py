@@ -30,9 +30,15 @@ def _cache_dir() -> Path:
 def suite_layout(suite: str = "paper") -> Dict[str, object]:
     """The observation/action layout of the suite's env (``DispatchEnv.layout_kwargs``): a
     policy trained with it runs on the suite."""
+    from planexec_env.domains.delivery import DOMAIN_FILE
+    from planexec_env.domains.delivery.suite import load_suite
     from planexec_env.envs import make_delivery_env
 
-    return make_delivery_env(suite, stochastic=None).layout_kwargs()
+    from .memo import file_digest, remembered
+
+    files = [str(DOMAIN_FILE)] + [e.problem_file for e in load_suite(suite)]
+    return remembered("suite_layout", [suite, file_digest(files)],
+                      lambda: make_delivery_env(suite, stochastic=None).layout_kwargs())
 
 
 def training_pool(size: int = 48, seed: int = 0, layout: Dict[str, object] = None

@@ -115,16 +115,25 @@ def summarise(episodes: List[Episode]) -> Dict[str, float]:
 
 
 def baseline_scores(tasks, env_kwargs: dict, seeds: Sequence[int]) -> Dict[str, Dict]:
-    import baselines
-    from planexec_env.envs import DispatchEnv
+    """RO's and RP's scores on ``tasks`` x ``seeds`` (computed once per code, tasks and
+    settings: :mod:`training.memo`)."""
+    from .memo import file_digest, remembered
 
-    env = DispatchEnv(tasks, **dict(env_kwargs, repair_when="always", symbolic_info=True))
-    out = {}
-    for name in ("ro", "rp"):
-        policy = baselines.make(name, env)
-        out[name] = summarise([play_episode(policy, env, t, s) for t, _, _ in tasks
-                               for s in seeds])
-    return out
+    def compute():
+        import baselines
+        from planexec_env.envs import DispatchEnv
+
+        env = DispatchEnv(tasks, **dict(env_kwargs, repair_when="always", symbolic_info=True))
+        out = {}
+        for name in ("ro", "rp"):
+            policy = baselines.make(name, env)
+            out[name] = summarise([play_episode(policy, env, t, s) for t, _, _ in tasks
+                                   for s in seeds])
+        return out
+
+    key = [[t[0] for t in tasks], file_digest(p for t in tasks for p in t[1:]),
+           sorted(env_kwargs.items()), list(seeds)]
+    return remembered("baseline_scores", key, compute)
 
 
 def _callbacks(config: TrainConfig, out: Path, validation, env_kwargs, baseline):
