@@ -160,8 +160,8 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
         steps = [(s.time, s.name, list(s.args), s.duration if plan.temporal else None)
                  for s in plan.steps]
     status = "SOLVED" if plan is not None else result.status.name
-    if plan is None and not clock_limited and status != "UNSOLVABLE":
-        status = BOUNDS_EXHAUSTED
+    if plan is None and not clock_limited and status in ("SOLVED", "CANCELLED", "TIMEOUT"):
+        status = BOUNDS_EXHAUSTED  # stopped by a bound (a plan after it does not count)
     elif plan is None and status in ("SOLVED", "CANCELLED"):  # stopped, the clock deciding
         status = "TIMEOUT"
     # Kairos' diagnostics after a clock stop carry state counts and seconds: left out, so
