@@ -140,3 +140,22 @@ def test_running_example_machine_landmark(example_task):
         best = best_order(problem, state, skip=skip)
         assert best.order.nodes == enumerated.nodes and best.order.q == enumerated.q
         assert best.order.q == pytest.approx(0.7)
+
+
+def test_executed_start_does_not_make_its_end_unavailable():
+    """A node the plan orders after a start (3 after 1) skips the start's end only while the
+    start is open: after the start has happened its end stays available. The landmark task
+    used to make the end unavailable anyway, so it proved a landmark the order 1, 3, 2 does
+    not pay for (3 adds the uncertain proposition 0 that the end needs) and best_order
+    returned 1, 2, 3 (Q 0.25) instead of 1, 3, 2 (Q 1)."""
+    from planexec_env.plans.stn import INF
+    from test_orders import build
+
+    spec = ([0, 1, 2, 3], [-1, 2, 1, -1], [0, 0, 1, 0], [0, 0, 0, 0], [0, 0, 2, 1],
+            [0, 0, 0, 0], 3, [(1, 2, 1.0, 1.0), (1, 2, 0.001, INF), (1, 3, 0.001, INF),
+                              (0, 1, 0.0, 0.0)], [0.0, 0.0, 1.0, 1.0])
+    problem, state = build(spec, (0, [0.25, 0.0, 0.0, 0.0], {}, 0.0))
+    assert OrderSearch(problem, state).landmarks() == 0
+    check_admissible(problem, state, True)
+    best = best_order(problem, state).order
+    assert best.nodes == (1, 3, 2) and best.q == 1.0

@@ -8,7 +8,11 @@ maximum Q and its first node) by best-first search, without enumerating. With un
 beliefs its bound counts the propositions every valid order must pay for
 (:meth:`OrderSearch.landmarks`: h^2 and counting on the plan's nodes, compiled with numba;
 e.g. each machine an order must switch on or load at, once), which the delete relaxation
-misses when one load would serve several deliveries.
+misses when one load would serve several deliveries. Its lookahead drops partial orders that
+provably have no valid completion: an executing action's end, or the nodes every completion
+needs, can no longer follow F in time (:meth:`OrderSearch._ends_can_follow`,
+:meth:`OrderSearch._needed_can_follow`), so it does not try every interleaving below a dead
+end, nor every order when there is none.
 
 Resolved here, where the paper leaves it open (the defaults are the paper's reading):
 
@@ -262,6 +266,8 @@ class OrderSearch:
                  order_epsilon: float = 0.0, skip: bool = True, lookahead: bool = False):
         self.skip = skip
         self.lookahead = lookahead
+        #: whether the lookahead also checks the needed nodes (best_order: once it backtracks)
+        self.needed_check = lookahead
         self.p = problem
         self.state = state
         self.threshold = threshold
@@ -730,7 +736,8 @@ class OrderSearch:
         paid = node.paid | ((p.pos[a] | p.neg[a]) & ~(node.one | node.zero))
         out = _Node(node.seq + (a,), open_, props, rho, one, zero, values, pending,
                     node.q * q, d, slot, node.valid, recheck, paid)
-        if self.lookahead and not (self._ends_can_follow(out) and self._needed_can_follow(out)):
+        if self.lookahead and not (self._ends_can_follow(out) and (
+                not self.needed_check or self._needed_can_follow(out))):
             return None
         return out
 
@@ -1011,8 +1018,11 @@ class _TaskEncoding:
     effect on ``p`` adds the literals it makes true and deletes the others (delete before add,
     as the search). A node ``a`` needs "not executing" of every end node ``b`` the plan orders
     before it: choosing ``a`` would skip ``b``, not valid while ``b``'s action executes. With
-    skipping, ``a`` makes the nodes ordered before it (and the ends of skipped starts)
-    unavailable; without, it needs them done.
+    skipping, ``a`` makes the nodes ordered before it unavailable; without, it needs them
+    done. (The search also skips the end of a skipped start, but only when that start is
+    still open, a condition STRIPS cannot state: the end of a start ordered before ``a`` stays
+    available, an over-approximation. It cannot happen anyway while its action is not
+    executing, which a skipped start never made it.)
     """
 
     def __init__(self, p: OrderProblem, skip: bool):
@@ -1111,7 +1121,7 @@ class _Actions:
     def effects(self, blocks: "_FactBlocks", skip: bool):
         """(adds, deletes): literals (delete before add); a start makes its action executing,
         an end not; a node is no longer available, nor with skipping are the nodes ordered
-        before it (and the ends of the starts among them); without skipping it is done."""
+        before it; without skipping it is done."""
         lit, rows, starts, ends = self.lit, self.rows, self.starts, self.ends
         adds = [lit(0, "add"), lit(2, "add"), lit(1, "kept"), lit(3, "kept"),
                 (starts, blocks.executing[self.partner[rows[starts]]]),
@@ -1121,9 +1131,7 @@ class _Actions:
                 (starts, blocks.idle[self.partner[rows[starts]]]),
                 (ends, blocks.executing[rows[ends]])]
         if skip:
-            skipped = self.before.copy()
-            skipped[:, self.partner[self.is_start]] |= self.before[:, self.is_start]
-            dels.append(_pairs_of(skipped, blocks.available))
+            dels.append(_pairs_of(self.before, blocks.available))
         else:
             adds.append((self.all, blocks.done[rows]))
         return adds, dels
@@ -1566,7 +1574,12 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
     can no longer be appended to F (:meth:`OrderSearch._ends_can_follow`): no goal lies below
     it, so the first goal popped, and the answer, are the same as without; the search just
     does not try every interleaving of the nodes that could still come before that end (a
-    37-node delivery decision: 5975 expansions, 0.8 s, down to 37). Fewer expansions also
+    37-node delivery decision: 5975 expansions, 0.8 s, down to 37), and, once the search has
+    expanded more nodes than are open at the root (it backtracks), as soon as the nodes every
+    goal below needs cannot all follow F (:meth:`OrderSearch._needed_can_follow`; a
+    deadline decision with no valid order: 7.3 million expansions to exhaust, now proved
+    after 23). Which nodes are dropped depends on the expansion count only, never on the
+    clock, and never changes the answer. Fewer expansions also
     mean that a decision the ``max_expansions`` bound used to stop may now finish (with the
     answer an unbounded search gives).
     """
@@ -1575,6 +1588,10 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
     stop_at = None if max_seconds is None else time.perf_counter() + max_seconds
     search = OrderSearch(problem, state, threshold, psi, goal_uses_rho, order_epsilon, skip,
                          lookahead)
+    # the needed nodes' check pays off once the search backtracks: after more expansions
+    # than a dive straight to a goal takes (an effort count, not the clock)
+    search.needed_check = False
+    patience = bin(search.root_open).count("1") + 1
     informed = not psi and not goal_uses_rho
 
     def bound(node) -> float:
@@ -1606,6 +1623,8 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
                 heapq.heappush(heap, (-f, seq, next(count), None, a, q, node))
                 continue
         expanded += 1
+        if lookahead and expanded > patience:
+            search.needed_check = True
         if search.goal(node):
             if goal_uses_rho:
                 final = node.q * search.goal_probability(node)
