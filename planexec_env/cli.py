@@ -1,6 +1,6 @@
 """The ``planexec`` command line.
 
-    planexec plan DOMAIN PROBLEM [--planner kairos|lpg] [--time-limit S]
+    planexec plan DOMAIN PROBLEM [--planner best|portfolio|kairos|lpg] [--time-limit S]
     planexec suite                     # plans and validates every task of the paper suite
     planexec eval [--policies ro,rp] [--runs N | --full] [--workers K] [--backend local|ray]
                   [--out DIR]          # the sweep into DIR/results.sqlite, then Table 4a

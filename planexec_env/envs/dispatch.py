@@ -75,10 +75,11 @@ class DispatchEnv(gym.Env):
 
     ## Description
     On reset a task is drawn (with ``self.np_random``) from ``tasks`` or made by
-    ``generator``, planned with a real PDDL2.1 planner (Kairos by default, cached), and turned
-    into a plan graph (paper 000). Each step the agent dispatches one plan node, waits for the
-    world, or asks for a repair. The world (``planexec_env.sim``) has action failures,
-    noisy durations, exogenous events and TIL deadlines, from the domain's stochastic model.
+    ``generator``, planned with real PDDL2.1 planners (LPG-td and Kairos, effort-bounded;
+    cached), and turned into a plan graph (paper 000). Each step the agent dispatches one plan
+    node, waits for the world, or asks for a repair. The world (``planexec_env.sim``) has
+    action failures, noisy durations, exogenous events and TIL deadlines, from the domain's
+    stochastic model.
 
     ## Action Space
     ``Discrete(max_nodes + 2)``: ``i < max_nodes`` dispatches plan node ``i`` (the start of a
