@@ -26,7 +26,7 @@ run: $(STAMP)
 		--workers $(WORKERS) --out results/paper
 
 test: $(STAMP)
-	$(PY) -m pytest -q -p no:cacheprovider
+	$(PY) -m pytest -q -p no:cacheprovider --durations=25
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check planexec_env baselines policies training tests benchmarks

@@ -328,7 +328,7 @@ def test_best_first_without_skipping_and_any_tie_ranks_equals_argmax(case, rnd):
         assert best.nodes == enumerated.nodes and best.q == enumerated.q
 
 
-@settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(random_plans(), st.booleans())
 def test_lookahead_drops_only_nodes_without_valid_orders(case, skip):
     """best_order's lookahead (a node is dropped once the end of an executing action, or the

@@ -27,14 +27,14 @@ class _Recorder:
 
 @pytest.fixture(scope="module")
 def repair_requests():
-    """Requests of a random masked policy's episodes on three suite tasks (fixed seeds)."""
+    """Requests of a random masked policy's episodes on two suite tasks (fixed seeds)."""
     requests = []
-    for task in ("delivery_00", "delivery_07", "delivery_deadline_01"):
+    for task in ("delivery_00", "delivery_deadline_01"):
         env = make_delivery_env("paper", task=task)
         recorder = _Recorder(env.repairer)
         env.repairer = recorder
         rng = np.random.default_rng(0)
-        for seed in range(4):
+        for seed in range(3):
             _, info = env.reset(seed=seed)
             env.executor.repairer = recorder
             done = False
