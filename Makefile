@@ -18,7 +18,7 @@ RUNS    ?= 10
 WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
 
 # The main job: paper 000's Table 4a on the 39-task suite, RO and RP, $(RUNS) runs per task
-# (the paper's count; about four minutes on 2 cores once installed). Results go to
+# (the paper's count; 48 s on 2 cores once installed, empty caches, 2026-12-15). Results go to
 # results/paper/results.sqlite as episodes end; a killed run resumes where it stopped.
 run: $(STAMP)
 	$(VENV)/bin/planexec plan $(DOMAIN) $(EXAMPLE)
