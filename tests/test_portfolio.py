@@ -163,3 +163,20 @@ def test_best_planner_picks_the_shortest_makespan(example_task):
     assert best.solved
     assert best.plan.makespan == pytest.approx(min(r.plan.makespan for r in singles
                                                    if r.solved))
+
+
+def test_portfolio_tries_the_next_member_when_one_cannot_run(example_task):
+    class Missing:
+        name = "missing"
+
+        def settings(self):
+            return {}
+
+        def solve_pddl(self, *args, **kwargs):
+            raise RuntimeError("the binary is missing")
+
+    d, p = example_task.domain_pddl, example_task.problem_pddl
+    result = PortfolioPlanner([Missing(), bounded_lpg()]).solve_pddl(d, p, 20)
+    assert result.solved and result.reason == "found by lpg"
+    alone = PortfolioPlanner([Missing()]).solve_pddl(d, p, 20)
+    assert alone.status is PlanStatus.CRASH and "the binary is missing" in alone.reason

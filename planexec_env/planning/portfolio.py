@@ -59,8 +59,9 @@ def bounded_kairos() -> KairosPlanner:
 class PortfolioPlanner:
     """Planners tried in turn; the first valid plan within ``max_steps`` answers.
 
-    A member that proves the problem unsolvable ends the portfolio. A call is
-    ``clock_limited`` when any member's was.
+    A member that proves the problem unsolvable ends the portfolio; one that cannot run (its
+    binary missing, an OS error) is a CRASH in the reason and the next member is tried. A call
+    is ``clock_limited`` when any member's was.
 
     Args:
         members: planner objects (default: effort-bounded LPG-td, then Kairos' ``goals``
@@ -100,9 +101,12 @@ class PortfolioPlanner:
                 break
             extra = {"max_steps": max_steps} if max_steps is not None and getattr(
                 member, "supports_max_steps", False) else {}
-            result = _checked(member, member.solve_pddl(domain_text, problem_text, left, eps,
-                                                        **extra),
-                              domain_text, problem_text, eps)
+            try:
+                answer = member.solve_pddl(domain_text, problem_text, left, eps, **extra)
+            except (RuntimeError, OSError) as e:  # e.g. a planner binary missing: next member
+                answer = PlannerResult(PlanStatus.CRASH, None, member.name,
+                                       reason=f"{type(e).__name__}: {e}", clock_limited=False)
+            result = _checked(member, answer, domain_text, problem_text, eps)
             clock |= bool(result.clock_limited)
             if result.solved and self.eliminate:
                 from .eliminate import eliminate_actions
