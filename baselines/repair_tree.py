@@ -29,7 +29,6 @@ first tree gets the agent's latency, each next tree the time the current window 
 from __future__ import annotations
 
 import json
-import math
 import os
 import platform
 import time
@@ -615,8 +614,7 @@ def _misses_deadlines(task: Task, plan, request: RepairRequest, epsilon: float
     except ValueError as e:
         return f"the repaired plan does not fit the state: {e}"
     n = graph.num_nodes
-    stn = STN(n, [(e.source, e.target, e.lb, e.ub) for e in graph.edges]
-              + [(0, v, 0.0, math.inf) for v in range(1, n)])
+    stn = STN(n, graph.constraints(after_start=True))
     return None if stn.consistent else "the repaired plan misses a deadline (TILs)"
 
 

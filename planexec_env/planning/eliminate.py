@@ -66,15 +66,13 @@ def earliest_schedule(task: Task, plan: TimeTriggeredPlan, epsilon: float = 0.00
     if not plan.steps:
         return plan
     graph = build_plan_graph(task, plan, epsilon)
-    stn = STN(graph.num_nodes, [(e.source, e.target, e.lb, e.ub) for e in graph.edges])
+    stn = STN(graph.num_nodes, graph.constraints(after_start=True))
     if not stn.consistent:
         return plan
-    starts = {}
-    for n in range(1, graph.num_nodes):
-        if graph.kinds[n] in (START, INSTANT):
-            starts[int(graph.steps[n])] = stn.earliest(n)
-    steps = [PlanStep(round_time(min(s.start, max(0.0, starts.get(k, s.start)))), s.action,
-                      s.args, s.duration) for k, s in enumerate(plan.steps)]
+    starts = {int(graph.steps[n]): stn.earliest(n) for n in range(1, graph.num_nodes)
+              if graph.kinds[n] in (START, INSTANT)}
+    steps = [PlanStep(round_time(min(s.start, starts.get(k, s.start))), s.action, s.args,
+                      s.duration) for k, s in enumerate(plan.steps)]
     return TimeTriggeredPlan.from_steps(steps)
 
 

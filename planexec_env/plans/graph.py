@@ -133,6 +133,14 @@ class PlanGraph:
             return "plan-start"
         return self.snaps[n].name
 
+    def constraints(self, after_start: bool = False) -> List[Tuple[int, int, float, float]]:
+        """The edges as STN constraints ``(source, target, lb, ub)``; ``after_start`` adds
+        ``t(v) >= t(plan start)`` for every node."""
+        out = [(e.source, e.target, e.lb, e.ub) for e in self.edges]
+        if after_start:
+            out += [(0, v, 0.0, float("inf")) for v in range(1, self.num_nodes)]
+        return out
+
     def edge_set(self, label: Optional[str] = None) -> set:
         """``{(source, target, lb, ub, label)}``, optionally of one label."""
         return {(e.source, e.target, e.lb, e.ub, e.label) for e in self.edges

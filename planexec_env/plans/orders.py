@@ -153,7 +153,7 @@ class OrderProblem:
         task = graph.task
         n = graph.num_nodes
         c = graph.conditions
-        w = weight_matrix(n, ((e.source, e.target, e.lb, e.ub) for e in graph.edges))
+        w = weight_matrix(n, graph.constraints())
         return cls(kinds=graph.kinds.copy(), partner=graph.partner.copy(),
                    pos=[x.pos for x in c], neg=[x.neg for x in c], add=[x.add for x in c],
                    delete=[x.delete for x in c], goal_pos=task.goal_pos_bits,

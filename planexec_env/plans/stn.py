@@ -89,7 +89,7 @@ class STN:
             time <= self.latest(node) + TOLERANCE
 
     def earliest(self, node: int) -> float:
-        return -float(self.d[node, 0])
+        return 0.0 - float(self.d[node, 0])  # not -0.0 when the node may start at 0
 
     def latest(self, node: int) -> float:
         return float(self.d[0, node])

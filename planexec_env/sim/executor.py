@@ -150,11 +150,8 @@ class Executor:
         networks before any fix are computed once per plan."""
         if getattr(self, "_stn_bases", (None,))[0] is not self.graph:
             n = self.graph.num_nodes
-            after_start = [(0, node, 0.0, math.inf) for node in range(1, n)]
-            self._stn_bases = (self.graph, STN(n, [(e.source, e.target, e.lb, e.ub)
-                                                   for e in self.pop.edges] + after_start),
-                               STN(n, [(e.source, e.target, e.lb, e.ub)
-                                       for e in self.graph.edges] + after_start))
+            self._stn_bases = (self.graph, STN(n, self.pop.constraints(after_start=True)),
+                               STN(n, self.graph.constraints(after_start=True)))
         self.stn = self._stn_bases[1].copy()
         self.plan_stn = self._stn_bases[2].copy()
         for node, t in list(self.executed.items()):
