@@ -8,6 +8,7 @@ says why not.
 from __future__ import annotations
 
 import hashlib
+import time
 from dataclasses import dataclass, field, replace
 from typing import List, Optional, Protocol, Tuple, Union
 
@@ -15,8 +16,10 @@ import numpy as np
 
 from ..planning import PlanCache, PlannerResult, PlanStatus, TimeTriggeredPlan, make_planner
 from ..planning.schedule import separate
+from ..planning.validate import check_texts
 from ..plans.graph import PlanContext
 from ..task.model import Task
+from ..task.sequential import retime
 from ..task.writer import problem_text
 
 
@@ -205,11 +208,6 @@ class ReplanRepairer(PlannerRepairer):
 
     def reuse_pending(self, request: RepairRequest, text: str) -> Optional[RepairResult]:
         """The rest of the current plan re-timed from now, if it solves ``text``; else None."""
-        import time
-
-        from ..planning.validate import check_texts
-        from ..task.sequential import retime
-
         if not request.pending or (request.max_steps is not None
                                    and len(request.pending) > request.max_steps):
             return None
