@@ -49,6 +49,10 @@ def lpg_binary() -> str:
         return str(copy)
 
 
+#: LPG's own effort settings, and the command-line flag of each (``best_first`` is a switch).
+LPG_DEFAULTS = dict(search_steps=500, restarts=9, repeats=5, best_first=True)
+_FLAGS = dict(search_steps="-search_steps", restarts="-restarts", repeats="-repeats")
+
 #: The bounds of :func:`bounded_lpg`: two restarts of one repeat, no best-first fallback.
 BOUNDED = dict(restarts=2, repeats=1, best_first=False)
 
@@ -88,22 +92,21 @@ class LPGPlanner:
                                                            int(repeats))
         self.best_first = bool(best_first)
 
+    def _effort(self) -> Dict:
+        return {name: getattr(self, name) for name in LPG_DEFAULTS}
+
     def settings(self) -> Dict:
         settings = {"seed": self.seed, "extra_args": self.extra_args}
-        if (self.search_steps, self.restarts, self.repeats, self.best_first) != (500, 9, 5,
-                                                                                  True):
-            settings.update(search_steps=self.search_steps, restarts=self.restarts,
-                            repeats=self.repeats, best_first=self.best_first)
+        if self._effort() != LPG_DEFAULTS:  # LPG's defaults keep the settings (cache keys)
+            settings.update(self._effort())
         return settings
 
     def _bounds(self) -> List[str]:
+        """The command-line options of the settings that differ from LPG's defaults."""
         args = []
-        if self.search_steps != 500:
-            args += ["-search_steps", str(self.search_steps)]
-        if self.restarts != 9:
-            args += ["-restarts", str(self.restarts)]
-        if self.repeats != 5:
-            args += ["-repeats", str(self.repeats)]
+        for name, flag in _FLAGS.items():
+            if getattr(self, name) != LPG_DEFAULTS[name]:
+                args += [flag, str(getattr(self, name))]
         if not self.best_first:
             args.append("-nobestfirst")
         return args
