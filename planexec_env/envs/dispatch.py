@@ -12,6 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..planning import PlanCache, PlannerResult, plan_task
+from ..plans.graph import build_plan_graph
 from ..sim import EXECUTING, Executor, GroundModel, ReplanRepairer, StochasticModel
 from ..task import Task, load_task
 from .observation import ObservationLayout, build_observation
@@ -22,7 +23,12 @@ class RewardConfig:
     """Reward terms (all configurable): ``goal`` per goal fact newly achieved, ``success``
     on reaching the goal, ``time`` per time unit elapsed, ``replan`` per REPAIR, ``failure``
     per action failure, ``invalid`` per invalid action, ``dead_end`` when the episode ends
-    without the goal."""
+    without the goal, ``deadline`` per deadline that passes while the goal does not hold.
+
+    A deadline is a TIL of the task that deletes a fact (it closes a window, as
+    ``(at 120 (not (delivery_destination wp1)))`` does); it passes in a step when its time is
+    in the step's ``(clock before, clock after]``, and is charged if the goal does not hold
+    at the end of that step. ``deadline`` is 0 by default (no charge)."""
 
     goal: float = 1.0
     success: float = 10.0
@@ -31,6 +37,7 @@ class RewardConfig:
     failure: float = 0.5
     invalid: float = 0.1
     dead_end: float = 10.0
+    deadline: float = 0.0
 
 
 TaskSource = Tuple[str, str, str]  # (name, domain file, problem file)
@@ -111,12 +118,28 @@ class DispatchEnv(gym.Env):
     - ``beliefs`` (max_props,): rho(p) per proposition of the task (0 padding).
     - ``fluents`` (max_fluents,): numeric fluent values / ``value_scale``, clipped to [-10, 10].
     - ``clock`` (1,): time / ``time_scale``, clipped to 10.
-    - ``deadlines`` (max_deadlines,): time to each TIL / ``time_scale`` (-1 once passed or
-      padded).
+    - ``deadlines`` (max_deadlines,): time to each TIL / ``time_scale``, clipped to
+      [-1, 10] (-1 for padding and for TILs passed longer than ``time_scale`` ago).
+
+    With ``max_edges > 0`` (the default), three more keys give the current plan graph
+    (:class:`~planexec_env.plans.graph.PlanGraph`, causal edges included; they change only
+    when a repair installs a new plan):
+
+    - ``edges`` (max_edges, 2): source and target node index of each edge, in the graph's
+      order; padding rows are (0, 0). A plan with more than ``max_edges`` edges keeps its
+      duration and interference edges first, then causal edges, cut at ``max_edges``.
+    - ``edge_attr`` (max_edges, 7): present; label one-hot (causal, interference,
+      duration); tanh(lb / ``time_scale``); tanh(ub / ``time_scale``) (1 for an infinite
+      bound); whether ub is finite. Padding rows are 0.
+    - ``owner`` (max_nodes,): the owner index of each node (the ``robots`` order of the
+      owner one-hot), -1 for none and padding.
+
+    With ``max_edges=0`` these keys are left out.
 
     ## Rewards
     See :class:`RewardConfig`: + per goal fact achieved, + on success, - per time unit,
-    - per replan, - per action failure, - per invalid action, - at a dead end.
+    - per replan, - per action failure, - per invalid action, - at a dead end, - per
+    deadline (a TIL deleting a fact) passing while the goal does not hold (0 by default).
 
     ## Episode End
     ``terminated`` when the goal holds and no action is executing (success), or at a dead end:
@@ -149,7 +172,9 @@ class DispatchEnv(gym.Env):
     repairer: what REPAIR calls (default: replan with ``planner``); max_nodes, max_props,
     max_fluents, max_deadlines, robots,
     schemas: observation sizes and the schema one-hot's order (default: from the tasks; pass
-    another env's ``layout_kwargs()`` so that one policy serves both); threshold: the mask's belief
+    another env's ``layout_kwargs()`` so that one policy serves both); max_edges: the plan
+    graph keys' rows (None: ``max(128, 2 * most edges of an initial plan)``; 0: no plan graph
+    keys, the observation of earlier versions); threshold: the mask's belief
     threshold; reward: a RewardConfig; max_steps, time_limit: truncation; render_mode: "ansi" or
     "rgb_array"; repair_when: "always" (default) or "needed" (see Action Space); symbolic_info: put
     the SymbolicView in ``info`` (False for learners: vectorised envs copy or pickle every info, and
@@ -172,7 +197,7 @@ class DispatchEnv(gym.Env):
                  max_nodes: Optional[int] = None, max_props: Optional[int] = None,
                  max_fluents: Optional[int] = None, max_deadlines: Optional[int] = None,
                  robots: Optional[int] = None, schemas: Optional[Sequence[str]] = None,
-                 threshold: float = 0.0,
+                 max_edges: Optional[int] = None, threshold: float = 0.0,
                  reward: Optional[RewardConfig] = None, max_steps: int = 2000,
                  time_limit: float = 5000.0, render_mode: Optional[str] = None,
                  repair_when: str = "always", symbolic_info: bool = True,
@@ -205,6 +230,9 @@ class DispatchEnv(gym.Env):
             if value is not None and (not isinstance(value, (int, np.integer))
                                       or isinstance(value, bool) or value < 1):
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if max_edges is not None and (not isinstance(max_edges, (int, np.integer))
+                                      or isinstance(max_edges, bool) or max_edges < 0):
+            raise ValueError(f"max_edges must be an integer >= 0, got {max_edges!r}")
         if not (isinstance(plan_time_limit, (int, float)) and math.isfinite(plan_time_limit)
                 and plan_time_limit > 0):
             raise ValueError(f"plan_time_limit must be a finite number > 0, got "
@@ -221,14 +249,18 @@ class DispatchEnv(gym.Env):
             stochastic, {a.schema for t in samples for a in t.actions})
         self.owner_type = owner_type
         robots_seen = max((len(t.objects_of_type(owner_type)) for t in samples), default=0)
-        plan_nodes = 1 + 2 * max((len(self._initial_plan(t).plan.steps) for t in samples),
-                                 default=1)
+        plans = [self._initial_plan(t).plan for t in samples]
+        plan_nodes = 1 + 2 * max((len(p.steps) for p in plans), default=1)
+        if max_edges is None:
+            max_edges = max(128, 2 * max((len(build_plan_graph(t, p).edges)
+                                          for t, p in zip(samples, plans)), default=0))
         self.layout = ObservationLayout(
             max_nodes=max_nodes or max(64, 2 * plan_nodes),
             max_props=max_props or max(t.num_props for t in samples),
             max_fluents=max_fluents or max(1, max(t.num_fluents for t in samples)),
             max_deadlines=max_deadlines or max(1, max(len(t.tils) for t in samples)),
-            schemas=self._schemas, robots=robots or max(1, robots_seen))
+            schemas=self._schemas, robots=robots or max(1, robots_seen),
+            max_edges=int(max_edges))
         self.max_nodes = self.layout.max_nodes
         self.WAIT = self.max_nodes
         self.REPAIR = self.max_nodes + 1
@@ -243,7 +275,8 @@ class DispatchEnv(gym.Env):
         """The constructor arguments that fix this env's observation and action spaces."""
         L = self.layout
         return {"max_nodes": L.max_nodes, "max_props": L.max_props, "max_fluents": L.max_fluents,
-                "max_deadlines": L.max_deadlines, "robots": L.robots, "schemas": list(L.schemas)}
+                "max_deadlines": L.max_deadlines, "robots": L.robots, "schemas": list(L.schemas),
+                "max_edges": L.max_edges}
 
     # --- tasks ----------------------------------------------------------------------------
 
@@ -296,6 +329,7 @@ class DispatchEnv(gym.Env):
                              f"{self.executor.graph.num_nodes} nodes, more than max_nodes="
                              f"{self.max_nodes}; construct the env with a larger max_nodes")
         self._owners_and_schemas()
+        self._deadline_times = np.array(sorted(t.time for t in task.tils if not t.value))
         self._steps = 0
         self._goal_count = self._goals_achieved()
         self._failures_seen = 0
@@ -353,6 +387,11 @@ class DispatchEnv(gym.Env):
         goals = self._goals_achieved()
         reward += cfg.goal * (goals - self._goal_count)
         self._goal_count = goals
+        if cfg.deadline and len(self._deadline_times):
+            passed = int(np.searchsorted(self._deadline_times, ex.now, side="right")
+                         - np.searchsorted(self._deadline_times, before, side="right"))
+            if passed and not ex.world.goal_reached():
+                reward -= cfg.deadline * passed
         if ex.done:
             self._terminated = True
             reward += cfg.success
