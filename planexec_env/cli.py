@@ -6,6 +6,7 @@
                   [--out DIR]          # the sweep into DIR/results.sqlite, then Table 4a
     planexec table DIR_OR_FILE         # Table 4a again from a results file
     planexec train [--timesteps N] [--n-envs K] [--multi-agent] [--out DIR]
+                   [--policy mlp|graph] [--bc-episodes N]
                                        # MaskablePPO on generated tasks; eval with
                                        # planexec eval --policies ro,rp,learned:DIR
 
@@ -195,7 +196,8 @@ def _train(args) -> int:
                          n_envs=args.n_envs, multi_agent=args.multi_agent,
                          pool_size=args.pool_size, eval_freq=args.eval_freq,
                          reward={} if args.reward_time is None else {"time": args.reward_time},
-                         progress=not args.no_progress)
+                         progress=not args.no_progress, policy=args.policy,
+                         bc_episodes=args.bc_episodes)
     train(config)
     print(f"planexec train: model and config in {args.out}; evaluate with "
           f"planexec eval --policies ro,rp,learned:{args.out}")
@@ -400,6 +402,11 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--eval-freq", type=_positive_int, default=10_000, metavar="STEPS")
     tr.add_argument("--reward-time", type=_any_float, default=None, metavar="R",
                     help="reward per simulated time unit, negated (default RewardConfig.time)")
+    tr.add_argument("--policy", choices=("mlp", "graph"), default="mlp",
+                    help="mlp: MultiInputPolicy; graph: policies.graph_policy.PlanGraphPolicy")
+    tr.add_argument("--bc-episodes", type=_non_negative_int, default=0, metavar="N",
+                    help="first clone RO from N of its episodes on the training pool "
+                         "(training/imitation.py), then fine-tune with PPO")
     tr.add_argument("--out", default="runs/maskable_ppo", metavar="DIR")
     tr.add_argument("--no-progress", action="store_true")
     tr.set_defaults(run=_train)

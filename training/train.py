@@ -8,6 +8,14 @@ Single-agent: ``MultiInputPolicy`` on DispatchEnv's Dict observation, masks serv
 Multi-agent (``multi_agent=True``): one parameter-shared policy for every robot of
 DispatchParallelEnv through :class:`training.multiagent.SharedPolicyVecEnv`.
 
+Policies: ``policy="mlp"`` (``MultiInputPolicy``) or ``"graph"``
+(:class:`policies.graph_policy.PlanGraphPolicy`, with ``num_schemas`` from the layout), either
+with ``policy_kwargs``. With ``bc_episodes > 0`` the policy first imitates RO
+(:mod:`training.imitation`): RO's episodes on the training pool in the learner's env, cloned
+for ``bc_epochs`` (actor and critic), optionally ``bc_dagger_rounds`` of DAgger; the cloned
+model is evaluated on the validation pool (the ``timesteps = 0`` row of ``eval.csv``), the
+epochs go to ``bc.csv`` and the summary to ``config.json``'s ``bc``; then PPO fine-tunes it.
+
 Training tasks come from :func:`training.tasks.training_pool` (generated, never the paper
 suite, which is held out for evaluation), laid out as the suite's env so that the model runs
 on the suite. Every ``eval_freq`` steps the model is evaluated (deterministic, masked) on a
@@ -51,6 +59,14 @@ class TrainConfig:
         "n_steps": 512, "batch_size": 128, "learning_rate": 3e-4, "gamma": 0.995,
         "ent_coef": 0.01})
     progress: bool = True
+    policy: str = "mlp"             # "mlp": MultiInputPolicy; "graph": PlanGraphPolicy
+    policy_kwargs: Dict[str, object] = field(default_factory=dict)
+    bc_episodes: int = 0            # RO's episodes on the training pool to clone first (0: none)
+    bc_epochs: int = 10
+    bc_batch_size: int = 256
+    bc_lr: float = 1e-3
+    bc_value_coef: float = 0.5      # the critic fitted to RO's discounted returns (0: not)
+    bc_dagger_rounds: int = 0       # DAgger rounds after cloning, bc_episodes each
 
 
 def _env_kwargs(config: TrainConfig, layout: dict) -> dict:
@@ -84,6 +100,24 @@ class _EnvFactory:
 
         warnings.filterwarnings("ignore", message="pkg_resources is deprecated")
         return make_env(self.tasks, self.env_kwargs, self.seed, self.monitor)
+
+
+POLICIES = ("mlp", "graph")
+
+
+def policy_spec(config: TrainConfig, layout: dict):
+    """The policy MaskablePPO builds and its keyword arguments."""
+    if config.policy == "mlp":
+        return "MultiInputPolicy", dict(config.policy_kwargs)
+    if config.policy == "graph":
+        try:
+            from policies.graph_policy import PlanGraphPolicy
+        except ImportError as error:
+            raise ValueError(f"policy 'graph' needs policies.graph_policy.PlanGraphPolicy, "
+                             f"which cannot be imported: {error}") from error
+        return PlanGraphPolicy, {"num_schemas": len(layout["schemas"]),
+                                 **config.policy_kwargs}
+    raise ValueError(f"unknown policy {config.policy!r}; choose one of {', '.join(POLICIES)}")
 
 
 def evaluate_model(model, tasks, env_kwargs: dict, seeds: Sequence[int],
@@ -136,6 +170,18 @@ def baseline_scores(tasks, env_kwargs: dict, seeds: Sequence[int]) -> Dict[str, 
     return remembered("baseline_scores", key, compute)
 
 
+EVAL_COLUMNS = ["timesteps", "seconds", "success", "replans", "actions", "invalid",
+                "ro_success", "ro_replans", "rp_success", "rp_replans"]
+
+
+def _eval_row(path: Path, timesteps: int, seconds: float, score: dict, baseline: dict) -> None:
+    with open(path, "a", newline="") as f:
+        csv.writer(f).writerow([timesteps, round(seconds, 1), score["success"],
+                                score["replans"], score["actions"], score["invalid"],
+                                baseline["ro"]["success"], baseline["ro"]["replans"],
+                                baseline["rp"]["success"], baseline["rp"]["replans"]])
+
+
 def _callbacks(config: TrainConfig, out: Path, validation, env_kwargs, baseline):
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 
@@ -146,10 +192,9 @@ def _callbacks(config: TrainConfig, out: Path, validation, env_kwargs, baseline)
             super().__init__()
             self.next_eval = config.eval_freq
             self.path = out / "eval.csv"
-            with open(self.path, "w", newline="") as f:
-                csv.writer(f).writerow(["timesteps", "seconds", "success", "replans",
-                                        "actions", "invalid", "ro_success", "ro_replans",
-                                        "rp_success", "rp_replans"])
+            if not self.path.exists():  # train() starts it (a BC row may come first)
+                with open(self.path, "w", newline="") as f:
+                    csv.writer(f).writerow(EVAL_COLUMNS)
             self.began = time.perf_counter()
 
         def _on_step(self) -> bool:
@@ -163,13 +208,8 @@ def _callbacks(config: TrainConfig, out: Path, validation, env_kwargs, baseline)
                                    multi_agent=config.multi_agent)
             for key in ("success", "replans", "actions", "invalid"):
                 self.logger.record(f"eval/{key}", score[key])
-            with open(self.path, "a", newline="") as f:
-                csv.writer(f).writerow([self.num_timesteps,
-                                        round(time.perf_counter() - self.began, 1),
-                                        score["success"], score["replans"], score["actions"],
-                                        score["invalid"], baseline["ro"]["success"],
-                                        baseline["ro"]["replans"], baseline["rp"]["success"],
-                                        baseline["rp"]["replans"]])
+            _eval_row(self.path, self.num_timesteps, time.perf_counter() - self.began, score,
+                      baseline)
 
         def _on_training_end(self) -> None:
             self.evaluate()
@@ -235,9 +275,17 @@ def train(config: TrainConfig, callbacks: Sequence = ()):
         tb = str(out / "tb")
     except ImportError:
         tb = None
-    model = MaskablePPO("MultiInputPolicy", venv, seed=config.seed, verbose=0,
-                        tensorboard_log=tb, **config.ppo)
+    policy, policy_kwargs = policy_spec(config, layout)
+    ppo = dict(config.ppo)
+    if policy_kwargs:
+        ppo["policy_kwargs"] = {**policy_kwargs, **ppo.get("policy_kwargs", {})}
+    model = MaskablePPO(policy, venv, seed=config.seed, verbose=0, tensorboard_log=tb, **ppo)
     baseline = baseline_scores(validation, env_kwargs, seeds=(0, 1))
+    with open(out / "eval.csv", "w", newline="") as f:
+        csv.writer(f).writerow(EVAL_COLUMNS)
+    if config.bc_episodes > 0:
+        saved["bc"] = imitate(config, model, pool, validation, env_kwargs, baseline, out)
+        (out / "config.json").write_text(json.dumps(saved, indent=2, default=str))
     callback = _callbacks(config, out, validation, env_kwargs, baseline)
     callback.callbacks.extend(callbacks)
     model.learn(config.timesteps, callback=callback)
@@ -245,6 +293,55 @@ def train(config: TrainConfig, callbacks: Sequence = ()):
     venv.close()
     plot_curves(out)
     return model
+
+
+BC_SEED_BASE = 1_000_003  # demonstration env seeds: apart from the training envs' seeds
+
+
+def imitate(config: TrainConfig, model, pool, validation, env_kwargs: dict, baseline: dict,
+            out: Path) -> Dict[str, object]:
+    """The BC phase: RO's demonstrations on the training pool (cached), cloned into
+    ``model``, DAgger rounds if asked, the cloned model on the validation pool (an
+    ``eval.csv`` row at 0 timesteps); ``bc.csv`` holds the epochs. Returns the summary."""
+    from .imitation import behaviour_clone, cached_demonstrations, collect_demonstrations
+
+    began = time.perf_counter()
+    gamma = float(config.ppo.get("gamma", 0.99))
+    per_task = -(-config.bc_episodes // len(pool))
+    seeds = [BC_SEED_BASE * (config.seed + 1) + r for r in range(per_task)]
+    demos = cached_demonstrations(pool, env_kwargs, seeds, "ro", episodes=config.bc_episodes,
+                                  multi_agent=config.multi_agent, gamma=gamma,
+                                  progress=config.progress)
+    clone = dict(epochs=config.bc_epochs, batch_size=config.bc_batch_size, lr=config.bc_lr,
+                 value_coef=config.bc_value_coef, fit_value=config.bc_value_coef > 0,
+                 seed=config.seed)
+    history = [dict(row, round=0) for row in behaviour_clone(model, demos, **clone)]
+    rounds = [demos.stats]
+    for r in range(1, config.bc_dagger_rounds + 1):
+        more_seeds = [BC_SEED_BASE * (config.seed + 1) + per_task * r + k
+                      for k in range(per_task)]
+        more = collect_demonstrations(pool, env_kwargs, more_seeds, "ro",
+                                      episodes=config.bc_episodes,
+                                      multi_agent=config.multi_agent, gamma=gamma,
+                                      learner=model, seed=config.seed + r)
+        rounds.append(more.stats)
+        demos = demos + more
+        history += [dict(row, round=r) for row in behaviour_clone(model, demos, **clone)]
+    with open(out / "bc.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, ["round", "epoch", "loss", "policy_loss", "value_loss",
+                                    "accuracy", "choice_accuracy"])
+        writer.writeheader()
+        writer.writerows(history)
+    score = evaluate_model(model, validation, env_kwargs, seeds=(0, 1),
+                           multi_agent=config.multi_agent)
+    _eval_row(out / "eval.csv", 0, time.perf_counter() - began, score, baseline)
+    last = history[-1] if history else {}
+    return {"episodes": config.bc_episodes, "rows": len(demos),
+            "demonstrations": rounds, "epochs": config.bc_epochs,
+            "dagger_rounds": config.bc_dagger_rounds,
+            "loss": last.get("loss"), "accuracy": last.get("accuracy"),
+            "choice_accuracy": last.get("choice_accuracy"), "validation": score,
+            "ro_validation": baseline["ro"]}
 
 
 def _scales() -> Dict[str, float]:
