@@ -127,6 +127,25 @@ def test_portfolio_falls_back_to_kairos_for_required_concurrency():
     assert validate(task, result.plan).valid and not result.clock_limited
 
 
+def test_bounded_kairos_stops_at_its_first_per_goal_limit_the_same_way_twice():
+    """A lost repair problem (tests/data/lost_deadline_repair.pddl) that relaxed reachability
+    cannot prove: Kairos' bounded ``goals`` preset stops on its own expansion limits (not the
+    clock), with the same answer each time."""
+    from planexec_env.planning.portfolio import bounded_kairos
+    from planexec_env.task.reachability import unreachable_goals
+
+    problem = Path(__file__).parent / "data" / "lost_deadline_repair.pddl"
+    task = load_task(DOMAIN_FILE, problem)
+    tils = [(t.time, t.prop, t.value) for t in task.tils]
+    assert unreachable_goals(task, task.init_bits(), task.init_values, tils) is None
+    runs = [bounded_kairos().solve_pddl(task.domain_pddl, task.problem_pddl, 60)
+            for _ in range(2)]
+    for run in runs:
+        assert run.status is PlanStatus.TIMEOUT and not run.clock_limited, run.reason
+        assert "goals: over its bound" in run.reason
+    assert runs[0].reason == runs[1].reason
+
+
 def test_portfolio_respects_max_steps(example_task):
     d, p = example_task.domain_pddl, example_task.problem_pddl
     result = PortfolioPlanner().solve_pddl(d, p, 20, max_steps=2)

@@ -1,7 +1,10 @@
-"""The repair fast path (the rest of the current plan, re-timed from now) against the
-reference path (the planner) on the repair problems of real episodes: every answer is valid
-under unified-planning's validator, the fast path answers only when the rest of the plan
-still solves the problem, and otherwise both paths return the same plan."""
+"""The repair fast paths (the rest of the current plan re-timed from now, then patched, then
+the relaxed proof that deadlines are lost) against the reference path (the planner) on the
+repair problems of real episodes: every answer is valid under unified-planning's validator,
+the reuse path answers only when the rest of the plan still solves the problem, a patch
+differs from the rest of the plan by at most three single deletions or insertions, a proof is
+given only where the planner finds no plan either, and otherwise both paths return the same
+plan."""
 
 import numpy as np
 import pytest
@@ -34,7 +37,7 @@ def repair_requests():
         recorder = _Recorder(env.repairer)
         env.repairer = recorder
         rng = np.random.default_rng(0)
-        for seed in range(3):
+        for seed in range(6):
             _, info = env.reset(seed=seed)
             env.executor.repairer = recorder
             done = False
@@ -45,8 +48,15 @@ def repair_requests():
                 _, _, terminated, truncated, info = env.step(action)
                 done = terminated or truncated
         requests += recorder.requests
-    assert len(requests) >= 10
+    assert len(requests) >= 12
     return requests
+
+
+def _changes(a, b) -> int:
+    """Deletions and insertions between the multisets of actions ``a`` and ``b``."""
+    from collections import Counter
+
+    return sum(((Counter(a) - Counter(b)) + (Counter(b) - Counter(a))).values())
 
 
 def _text(request):
@@ -56,13 +66,22 @@ def _text(request):
 
 def test_fast_and_reference_paths_agree(repair_requests):
     fast = ReplanRepairer("portfolio", 30.0, cache=PlanCache())
-    reference = ReplanRepairer("portfolio", 30.0, cache=PlanCache(), reuse=False)
-    reused = planned = 0
+    reference = ReplanRepairer("portfolio", 30.0, cache=PlanCache(), reuse=False, patch=False,
+                               prove=False)
+    reused = planned = patched = 0
     for request in repair_requests:
         text = _text(request)
         a, b = fast.repair(request), reference.repair(request)
         assert b.planner_result is None or b.planner_result.planner == "portfolio"
-        if a.ok and a.planner_result.planner == "reuse":
+        source = a.planner_result.planner if a.planner_result else None
+        if source == "reachability":
+            assert not a.ok and not b.ok, b.reason
+        elif a.ok and source == "patch":
+            patched += 1
+            assert validate_texts(request.task.domain_pddl, text, a.plan)
+            rest = [request.task.actions[k].name for k in request.pending]
+            assert 0 < _changes(rest, [s.name for s in a.plan.steps]) <= 3
+        elif a.ok and source == "reuse":
             reused += 1
             assert validate_texts(request.task.domain_pddl, text, a.plan)
             assert [s.name for s in a.plan.steps] == sorted(
@@ -73,7 +92,7 @@ def test_fast_and_reference_paths_agree(repair_requests):
             assert a.ok == b.ok and (not a.ok or a.plan == b.plan), (a.reason, b.reason)
             if a.ok:
                 assert validate_texts(request.task.domain_pddl, text, a.plan)
-    assert reused > 0 and planned > 0
+    assert reused > 0 and patched > 0
 
 
 def test_reuse_is_refused_exactly_when_unified_planning_rejects_the_rest(repair_requests):

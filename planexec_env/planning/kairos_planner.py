@@ -57,15 +57,22 @@ def _goals_factor(message: str) -> Optional[int]:
     return int(word) if word.isdigit() else None
 
 
-def _run_preset(kairos, problem, opts, limit: int, max_factor: int = 0) -> Dict:
+#: The ``goals`` preset's log line when one goal's search reaches its expansion limit.
+GOAL_LIMIT_MARKER = "goals: expansion limit for the next goal"
+
+
+def _run_preset(kairos, problem, opts, limit: int, max_factor: int = 0,
+                max_goal_limits: int = 0) -> Dict:
     """One preset under its effort bound: its plans found within ``limit`` expansions (the
     last is the best), whether the bound stopped it, and whether the clock did. The
     ``goals`` preset searches in phases whose expansion limits grow 4 times each, logging
     each new phase, and logs no count while a phase plateaus: ``max_factor`` > 0 also stops
-    it when a phase beyond that factor begins (deterministic too: the phases end on Kairos'
-    own expansion limits)."""
+    it when a phase beyond that factor begins, and ``max_goal_limits`` > 0 when that many of
+    its per-goal searches have reached their expansion limits (deterministic too: both end on
+    Kairos' own expansion limits)."""
     import threading
 
+    goal_limits = [0]
     counted = [0]
     over = threading.Event()
     done = threading.Event()
@@ -76,6 +83,11 @@ def _run_preset(kairos, problem, opts, limit: int, max_factor: int = 0) -> Dict:
         if factor is not None and factor > max_factor:
             over.set()
             done.set()
+        if max_goal_limits > 0 and message == GOAL_LIMIT_MARKER:
+            goal_limits[0] += 1
+            if goal_limits[0] >= max_goal_limits:
+                over.set()
+                done.set()
         n = _expansions(message)
         if n is not None:
             counted[0] = max(counted[0], n)
@@ -121,6 +133,7 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
     presets = [tuple(p) for p in options.pop("search")]
     max_steps = options.pop("max_steps", None)
     max_factor = int(options.pop("goals_max_factor", 0))
+    max_goal_limits = int(options.pop("goals_max_limits", 0))
     deadline = time.monotonic() + options["timeout"]
     clock_limited, tried, result, plan = False, [], None, None
     for k, (preset, limit) in enumerate(presets):
@@ -137,8 +150,9 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
         # a deadline unreachable) meets it; the later presets need far less time
         left = deadline - time.monotonic()
         opts.timeout = max(0.01, left if k == len(presets) - 1 else 0.75 * left)
-        run = _run_preset(kairos, problem, opts, int(limit),
-                          max_factor if preset == "goals" else 0)
+        goals = preset == "goals"
+        run = _run_preset(kairos, problem, opts, int(limit), max_factor if goals else 0,
+                          max_goal_limits if goals else 0)
         result = run["result"]
         clock_limited |= run["clock"]
         tried.append(f"{preset}: " + ("the safety net" if run["clock"] else "over its bound"
@@ -217,6 +231,8 @@ class KairosPlanner:
         max_expansions: the bound of the entries given by name only.
         goals_max_factor: the ``goals`` preset also stops when a phase of larger expansion
             limits than this factor begins (0: no phase bound); see :func:`_run_preset`.
+        goals_max_limits: the ``goals`` preset also stops when this many of its per-goal
+            searches have reached their expansion limits (0: no such bound).
     """
 
     name = "kairos"
@@ -224,7 +240,8 @@ class KairosPlanner:
 
     def __init__(self, search: Union[Preset, Sequence[Preset]] = DEFAULT_SEARCH,
                  anytime: bool = False, engine: str = "auto", seed: int = 0, threads: int = 1,
-                 max_expansions: int = 20000, goals_max_factor: int = 0):
+                 max_expansions: int = 20000, goals_max_factor: int = 0,
+                 goals_max_limits: int = 0):
         entries = [search] if isinstance(search, str) or (
             len(search) == 2 and isinstance(search[1], int)) else list(search)
         if not entries:
@@ -235,12 +252,15 @@ class KairosPlanner:
         self.seed = int(seed)
         self.threads = int(threads)
         self.goals_max_factor = int(goals_max_factor)
+        self.goals_max_limits = int(goals_max_limits)
 
     def settings(self) -> Dict:
         settings = {"search": [list(p) for p in self.search], "anytime": self.anytime,
                     "engine": self.engine, "seed": self.seed, "threads": self.threads}
         if self.goals_max_factor:
             settings["goals_max_factor"] = self.goals_max_factor
+        if self.goals_max_limits:
+            settings["goals_max_limits"] = self.goals_max_limits
         return settings
 
     def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
@@ -251,7 +271,8 @@ class KairosPlanner:
         options = dict(search=[list(p) for p in self.search], timeout=float(time_limit),
                        anytime=self.anytime, engine=self.engine, seed=self.seed,
                        threads=self.threads, max_steps=max_steps,
-                       goals_max_factor=self.goals_max_factor)
+                       goals_max_factor=self.goals_max_factor,
+                       goals_max_limits=self.goals_max_limits)
         if epsilon is not None:
             options["epsilon"] = float(epsilon)
         began = time.perf_counter()

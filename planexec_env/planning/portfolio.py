@@ -47,13 +47,15 @@ def _checked(member, result: PlannerResult, domain_text: str, problem_text: str,
 
 
 def bounded_kairos() -> KairosPlanner:
-    """Kairos' ``goals`` preset in its first phase only (``goals_max_factor=1``) and within
+    """Kairos' ``goals`` preset in its first phase only (``goals_max_factor=1``), until its
+    first per-goal search reaches its expansion limit (``goals_max_limits=1``), and within
     20,000 expansions: it proves the deadline tasks that cannot be met unsolvable in about
     10 ms (Kairos' TIL reachability analysis), solves the tasks LPG-td cannot (required
-    concurrency), and, unlike the other presets, never plateaus without a bound: on the
-    repair problems where every preset plateaus it stops after 0.2-0.7 s, where the default
-    portfolio ran into its 30 s safety net."""
-    return KairosPlanner(search=(("goals", 20000),), goals_max_factor=1)
+    concurrency: 10 ms on the doors domain), and, unlike the other presets, never plateaus
+    without a bound. On the two repair problems of ``benchmarks/env_step.py`` that LPG-td's
+    bounded search and every Kairos preset fail on, the first phase took 1.7 and 9 s; the
+    first per-goal limit comes after 0.2 and 3 s."""
+    return KairosPlanner(search=(("goals", 20000),), goals_max_factor=1, goals_max_limits=1)
 
 
 class PortfolioPlanner:

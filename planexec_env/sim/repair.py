@@ -10,7 +10,7 @@ from __future__ import annotations
 import hashlib
 import time
 from dataclasses import dataclass, field, replace
-from typing import List, Optional, Protocol, Tuple, Union
+from typing import List, Optional, Protocol, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -19,8 +19,10 @@ from ..planning.schedule import separate
 from ..planning.validate import check_texts
 from ..plans.graph import PlanContext
 from ..task.model import Task
+from ..task.reachability import unreachable_goals
 from ..task.sequential import retime
 from ..task.writer import problem_text
+from .patch import patch_sequence
 
 
 @dataclass
@@ -183,17 +185,26 @@ class ReplanRepairer(PlannerRepairer):
     The cheapest sufficient repair comes first (``reuse``): the rest of the current plan (its
     steps not started, a failed step included, in planned order), re-timed from now
     (:func:`~planexec_env.task.sequential.retime`), when Kairos' validator says it still
-    solves the problem from the current state, deadlines included; the planner otherwise.
+    solves the problem from the current state, deadlines included; then (``patch``) the rest
+    of the plan with single actions deleted or inserted where it stops applying
+    (:mod:`planexec_env.sim.patch`: a machine that switched itself on or off), validated the
+    same way; then (``prove``) a failed repair when temporal relaxed reachability proves the
+    goal lost, deadlines kept (:mod:`planexec_env.task.reachability`: a deadline passed or too
+    near, a destination gone); the planner otherwise.
 
-    Args: as :class:`PlannerRepairer`; reuse: try the rest of the current plan first.
+    Args: as :class:`PlannerRepairer`; reuse: try the rest of the current plan first; patch:
+    then try it patched; prove: then try to prove the goal lost.
     """
 
     name = "replan"
     needs_idle = True
 
-    def __init__(self, *args, reuse: bool = True, **kwargs):
+    def __init__(self, *args, reuse: bool = True, patch: bool = True, prove: bool = True,
+                 **kwargs):
         super().__init__(*args, **kwargs)
         self.reuse = bool(reuse)
+        self.patch = bool(patch)
+        self.prove = bool(prove)
 
     def repair(self, request: RepairRequest) -> RepairResult:
         if request.running:
@@ -204,18 +215,60 @@ class ReplanRepairer(PlannerRepairer):
             reused = self.reuse_pending(request, text)
             if reused is not None:
                 return reused
+        if self.patch:
+            patched = self.patch_pending(request, text)
+            if patched is not None:
+                return patched
+        if self.prove:
+            proof = self.prove_unreachable(request)
+            if proof is not None:
+                return proof
         return self.solve(request.task, request.task.domain_pddl, text, request.max_steps)
 
     def reuse_pending(self, request: RepairRequest, text: str) -> Optional[RepairResult]:
         """The rest of the current plan re-timed from now, if it solves ``text``; else None."""
-        if not request.pending or (request.max_steps is not None
-                                   and len(request.pending) > request.max_steps):
+        return self._sequence_plan(request, text, request.pending, "reuse",
+                                   "the rest of the plan")
+
+    def patch_pending(self, request: RepairRequest, text: str) -> Optional[RepairResult]:
+        """The rest of the current plan with single actions deleted or inserted
+        (:func:`~planexec_env.sim.patch.patch_sequence`), re-timed from now, if it solves
+        ``text``; else None."""
+        if not request.pending:
             return None
         began = time.perf_counter()
-        plan = retime(request.task, request.pending, self.epsilon, values=request.values)
+        actions = patch_sequence(request.task, request.pending, request.props, request.values)
+        if actions is None:
+            return None
+        return self._sequence_plan(request, text, actions, "patch",
+                                   "the rest of the plan, patched", began)
+
+    def prove_unreachable(self, request: RepairRequest) -> Optional[RepairResult]:
+        """A failed repair when temporal relaxed reachability
+        (:func:`~planexec_env.task.reachability.unreachable_goals`) proves that no plan reaches
+        the goal from the current state, deadlines kept; else None."""
+        began = time.perf_counter()
+        why = unreachable_goals(request.task, request.props, request.values,
+                                request.relative_tils())
+        if why is None:
+            return None
+        elapsed = time.perf_counter() - began
+        return RepairResult(None, f"no plan exists: {why}", elapsed, PlannerResult(
+            PlanStatus.UNSOLVABLE, None, "reachability", elapsed, reason=why,
+            clock_limited=False))
+
+    def _sequence_plan(self, request: RepairRequest, text: str, actions: Sequence[int],
+                       source: str, reason: str, began: Optional[float] = None
+                       ) -> Optional[RepairResult]:
+        """``actions`` re-timed from now as a repair, if the validator accepts it for
+        ``text`` (deadlines included) and the layout holds it; else None."""
+        if not actions or (request.max_steps is not None
+                           and len(actions) > request.max_steps):
+            return None
+        began = time.perf_counter() if began is None else began
+        plan = retime(request.task, actions, self.epsilon, values=request.values)
         result = self.map_plan(request.task, PlannerResult(
-            PlanStatus.SOLVED, plan, "reuse", reason="the rest of the plan",
-            clock_limited=False), plan)
+            PlanStatus.SOLVED, plan, source, reason=reason, clock_limited=False), plan)
         if not result.ok or not check_texts(request.task.domain_pddl, text, result.plan,
                                             self.epsilon):
             return None
