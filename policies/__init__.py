@@ -53,4 +53,5 @@ def load(path):
     return _load(path)
 
 
+from .graph_policy import PlanGraphPolicy as PlanGraphPolicy  # noqa: E402  (torch, SB3)
 __all__ = ["LoadedPolicy", "ParallelPolicy", "Policy", "load"]
