@@ -197,7 +197,7 @@ def test_the_policy_needs_the_edge_keys():
 
 
 def test_permutation_equivariance(env):
-    policy = policy_for(env)
+    policy = policy_for(env, ortho_init=False)   # PyTorch's init: logits far apart
     observations = some_observations(env)
     rng = np.random.default_rng(0)
     n, m = env.layout.max_nodes, env.layout.max_edges
@@ -216,6 +216,8 @@ def test_permutation_equivariance(env):
         perms.append(perm)
     logits, value = outputs(policy, batch(observations))
     logits_p, value_p = outputs(policy, batch(permuted))
+    present = torch.as_tensor(np.stack([o["nodes"][:, 0] for o in observations]) > 0.5)
+    assert logits[:, :n][present].std() > 0.01   # the test could tell nodes apart
     for i, perm in enumerate(perms):
         torch.testing.assert_close(logits_p[i, :n], logits[i, :n][perm], atol=1e-5, rtol=0)
     torch.testing.assert_close(logits_p[:, n:], logits[:, n:], atol=1e-5, rtol=0)
@@ -234,7 +236,7 @@ def test_no_weight_depends_on_the_layout(env):
     big = running_env(symbolic_info=False, repair_when="needed",
                       **{**kwargs, "max_nodes": 96, "max_edges": 300, "robots": 4,
                          "max_props": kwargs["max_props"] + 5, "max_deadlines": 3})
-    small_policy = policy_for(env)
+    small_policy = policy_for(env, ortho_init=False)
     big_policy = resize(small_policy, big.observation_space, big.action_space)
     assert big_policy.observation_space == big.observation_space
     a = some_observations(env)
