@@ -33,6 +33,8 @@ class LearnedPolicy:
         """The env settings the model was trained with: the layout (observation and action
         spaces) and when REPAIR is allowed."""
         kwargs = dict(self.config.get("layout", {}))
+        if kwargs:  # models saved before the plan-graph keys were trained without them
+            kwargs.setdefault("max_edges", 0)
         if "repair_when" in self.config.get("env", {}):
             kwargs["repair_when"] = self.config["env"]["repair_when"]
         return kwargs

@@ -60,21 +60,58 @@ class Footprint:
         return bool(self.written & (other.read | other.written) or other.written & self.read)
 
 
+class _Mutexes:
+    """A task's happening footprints and their pairwise interference, computed on demand and
+    kept (per task: the hot path of every repair maps a plan onto the task)."""
+
+    def __init__(self, task: Task):
+        self.task = task
+        self.footprints = {}
+        self.pairs = {}
+
+    @classmethod
+    def of(cls, task: Task) -> "_Mutexes":
+        cached = task.__dict__.get("_mutexes")
+        if cached is None:
+            cached = cls(task)
+            object.__setattr__(task, "_mutexes", cached)
+        return cached
+
+    def footprint(self, action: GroundAction, end: bool) -> Footprint:
+        key = (action.index, end)
+        found = self.footprints.get(key)
+        if found is None:
+            found = self.footprints[key] = Footprint(action, action.end if end else action.start)
+        return found
+
+    def interferes(self, a: tuple, b: tuple) -> bool:
+        """Whether happenings ``a`` and ``b`` (``(action index, is end)``) are mutex."""
+        key = (a, b) if a <= b else (b, a)
+        found = self.pairs.get(key)
+        if found is None:
+            found = self.pairs[key] = self.footprints[a].interferes(self.footprints[b])
+        return found
+
+
 def separate(task: Task, plan: TimeTriggeredPlan, epsilon: float = DEFAULT_EPSILON,
              max_rounds: int = 10_000) -> TimeTriggeredPlan:
     """The plan with mutex happenings at least ``epsilon`` apart (steps only move later)."""
     actions = ground_steps(task, plan)
     steps = list(plan.steps)
-    events = []  # (time, kind order, step, offset, snap)
+    mutexes = _Mutexes.of(task)
+    events = []  # (time, kind order, step, offset, happening)
     for k, (step, action) in enumerate(zip(steps, actions)):
-        events.append((step.start, 1, k, 0.0, Footprint(action, action.start)))
+        mutexes.footprint(action, False)
+        events.append((step.start, 1, k, 0.0, (action.index, False)))
         if action.end is not None:
-            events.append((step.end, 0, k, step.duration or 0.0, Footprint(action, action.end)))
+            mutexes.footprint(action, True)
+            events.append((step.end, 0, k, step.duration or 0.0, (action.index, True)))
     events.sort(key=lambda e: (e[0], e[1], e[2]))
     constraints = []
+    interferes = mutexes.interferes
     for i, (_, _, ki, oi, si) in enumerate(events):
         for _, _, kj, oj, sj in events[i + 1:]:
-            if ki != kj and si.interferes(sj):
+            if ki != kj and interferes(si, sj):
                 constraints.append((ki, oi, kj, oj))
     starts = [s.start for s in steps]
     tolerance = epsilon * 1e-6

@@ -22,6 +22,18 @@ def number_literal(x: float) -> str:
     return np.format_float_positional(x, trim="-")
 
 
+def _static_init(task: Task) -> list:
+    """The init lines no state changes: static facts and static fluents (kept per task: every
+    repair problem of an episode repeats them)."""
+    cached = task.__dict__.get("_static_init")
+    if cached is None:
+        cached = list(task.static_facts) + [
+            f"(= {f} {number_literal(v)})"
+            for f, v in zip(task.static_fluents, task.static_values) if not np.isnan(v)]
+        object.__setattr__(task, "_static_init", cached)
+    return cached
+
+
 def problem_text(task: Task, props: int, values: Sequence[float], *,
                  tils: Iterable[Tuple[float, int, bool]] = (), name: Optional[str] = None,
                  extra_init: Iterable[str] = (), extra_goals: Iterable[str] = (),
@@ -40,10 +52,8 @@ def problem_text(task: Task, props: int, values: Sequence[float], *,
             continue
         by_type.setdefault(typ, []).append(obj)
     objects = "\n    ".join(f"{' '.join(objs)} - {typ}" for typ, objs in by_type.items())
-    init = list(task.static_facts)
-    init += [task.propositions[i] for i in range(task.num_props) if props >> i & 1]
-    init += [f"(= {f} {number_literal(v)})"
-             for f, v in zip(task.static_fluents, task.static_values) if not np.isnan(v)]
+    init = [task.propositions[i] for i in range(task.num_props) if props >> i & 1]
+    init += _static_init(task)
     init += [f"(= {f} {number_literal(v)})"
              for f, v in zip(task.fluents, values) if not np.isnan(v)]
     for t, p, value in tils:
