@@ -98,6 +98,23 @@ def test_behaviour_cloning_fits_the_teacher(setting, demos):
     assert behaviour_clone(twin, demos, epochs=8, batch_size=64, lr=1e-3, seed=0) == history
 
 
+def test_behaviour_cloning_serves_the_plan_graph_policy(setting, demos):
+    from sb3_contrib import MaskablePPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from training.tasks import suite_layout
+    from training.train import make_env, policy_spec
+
+    policy, kwargs = policy_spec(TrainConfig(policy="graph"), suite_layout())
+    pool, env_kwargs = setting
+    model = MaskablePPO(policy, DummyVecEnv([lambda: make_env(pool, env_kwargs, 0)]), seed=0,
+                        policy_kwargs=kwargs, **SMALL_PPO)
+    history = behaviour_clone(model, demos, epochs=4, batch_size=64, lr=1e-3, seed=0)
+    assert all(math.isfinite(r["loss"]) for r in history)
+    assert history[-1]["policy_loss"] < history[0]["policy_loss"]
+    assert history[-1]["accuracy"] > 0.8
+
+
 def test_dagger_labels_the_learners_states(setting, demos):
     pool, env_kwargs = setting
     model = _model(pool, env_kwargs)

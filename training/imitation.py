@@ -49,9 +49,6 @@ from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-TEACHERS = ("ro", "rp")
-
-
 @dataclass
 class Demonstrations:
     """Stacked steps: ``obs[key]`` (N, ...) in the shape and dtype of the env's observation
@@ -212,6 +209,13 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
             probability ``beta``, drawn from ``numpy.random.default_rng(seed)``), the teacher
             labels.
         teacher_options: keyword arguments of the teacher policy.
+
+    ``stats``: episodes, steps (decisions; rows are steps x agents in the parallel env),
+    success and replans of the executed episodes (the teacher's; with a learner, the mixed
+    ones), ``invalid_executed`` (0 unless a learner chose outside its mask), ``clock_limited``
+    (teacher decisions or planner calls cut by a wall-clock safety net: 0 means the dataset
+    is a function of code, tasks, settings and seeds), ``mismatch`` (teacher actions the
+    learner's mask forbids, by kind) and ``mismatch_share`` (of the steps).
     """
     import baselines
 
@@ -250,6 +254,7 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
         stats["episodes"] += 1
         stats["success"] += bool(info["success"])
         stats["replans"] += int(info["replans"])
+        stats["clock_limited"] += int(info["clock_limited"])
         if bar is not None:
             bar.update(1)
     if bar is not None:
@@ -260,6 +265,7 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
                "success": stats["success"] / max(1, stats["episodes"]),
                "replans": stats["replans"] / max(1, stats["episodes"]),
                "invalid_executed": stats["invalid"],
+               "clock_limited": stats["clock_limited"],
                "mismatch": dict(sorted(mismatch.items())),
                "mismatch_share": sum(mismatch.values()) / max(1, stats["steps"])}
     n_actions = base.action_space.n
