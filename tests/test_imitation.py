@@ -124,11 +124,13 @@ def test_dagger_labels_the_learners_states(setting, demos):
     assert more.valid.all()
 
 
-def test_multi_agent_demonstrations_give_each_agent_its_nodes(setting):
+@pytest.mark.parametrize("joint_labels", ["sequential", "instant"])
+def test_multi_agent_demonstrations_give_each_agent_its_nodes(setting, joint_labels):
     from planexec_env.envs.parallel import DispatchParallelEnv
 
     pool, env_kwargs = setting
-    demos = collect_demonstrations(pool[:1], env_kwargs, seeds=(0,), multi_agent=True)
+    demos = collect_demonstrations(pool[:1], env_kwargs, seeds=(0,), multi_agent=True,
+                                   joint_labels=joint_labels)
     penv = DispatchParallelEnv(pool[:1], **env_kwargs)
     agents = len(penv.possible_agents)
     space = penv.observation_space(penv.possible_agents[0])["observation"]
@@ -136,15 +138,26 @@ def test_multi_agent_demonstrations_give_each_agent_its_nodes(setting):
     assert len(demos) == agents * demos.stats["steps"] and demos.stats["invalid_executed"] == 0
     wait, repair = penv.WAIT, penv.REPAIR
     labels = demos.actions.reshape(-1, agents)
+    teacher = demos.teacher_actions.reshape(-1, agents)
     owned = demos.obs["owned"].reshape(-1, agents, space["owned"].shape[0])
+    clock = demos.obs["clock"].reshape(-1, agents)[:, 0]
     for step, row in enumerate(labels):
-        nodes = [(j, a) for j, a in enumerate(row) if a < wait]
-        if nodes:  # one dispatch, by its owner; the other agents WAIT
-            assert len(nodes) == 1 and sum(a == wait for a in row) == agents - 1
-            j, node = nodes[0]
-            assert owned[step, j, node] == 1
+        # the teacher's step: one dispatch, by its owner, the other agents WAIT
+        nodes = [(j, a) for j, a in enumerate(teacher[step]) if a < wait]
+        if nodes:
+            assert len(nodes) == 1 and sum(a == wait for a in teacher[step]) == agents - 1
         else:
             assert len(set(row)) == 1 and row[0] in (wait, repair)
+        for j, a in enumerate(row):  # every node label is the agent's own node
+            if a < wait:
+                assert owned[step, j, a] == 1
+                if a != teacher[step, j]:  # "instant": the teacher dispatches it later at
+                    later = teacher[step + 1:, j]  # this clock time
+                    assert a in later and clock[step + 1 + list(later).index(a)] == clock[step]
+    if joint_labels == "sequential":
+        assert demos.stats["relabelled"] == 0 and np.array_equal(labels, teacher)
+    else:
+        assert demos.stats["relabelled"] == int((labels != teacher).sum())
     valid = demos.masks[np.arange(len(demos)), demos.actions]
     assert np.array_equal(valid, demos.valid)
 

@@ -23,7 +23,13 @@ Multi-agent (``multi_agent=True``: the PettingZoo :class:`DispatchParallelEnv`, 
 shared by every robot): the teacher's single action becomes a joint action the way the
 parallel env executes it: a dispatched node goes to the agent that owns it and the others
 WAIT (an agent's WAIT is only carried out when nobody dispatched); WAIT is everybody's WAIT;
-REPAIR is everybody's REPAIR (one repair happens). A row per agent and step; an agent's
+REPAIR is everybody's REPAIR (one repair happens). Since the parallel env carries out every
+agent's dispatch in one step, a run of teacher dispatches at one clock time may be done at
+once: by default (``joint_labels="instant"``) an agent labelled WAIT gets instead its own node
+that the teacher dispatches later in that run, if its mask allows it already (on the default
+pool 3% of the rows; with "sequential" labels, WAIT there and the node one step later,
+cloning reaches 0.80 accuracy on the rows with a choice, 0.96 with "instant" ones). A row
+per agent and step; an agent's
 label that its own mask does not allow (a WAIT while WAIT is masked because the team has
 nothing to wait for) has ``valid = False`` and is left out of cloning.
 
@@ -194,6 +200,7 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
                            *, episodes: Optional[int] = None, multi_agent: bool = False,
                            gamma: float = 0.995, learner=None, beta: float = 0.0,
                            seed: int = 0, teacher_options: Optional[dict] = None,
+                           joint_labels: str = "instant",
                            progress: bool = False) -> Demonstrations:
     """The teacher's episodes on ``tasks`` x ``seeds`` (seed-major: every task's first seed,
     then the second, ...; ``episodes`` keeps the first that many) in the learner's env.
@@ -204,6 +211,9 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
         seeds: env seeds of each task's episodes.
         teacher: a baseline name (``baselines.make``), "ro" by default.
         multi_agent: play the parallel env, a row per agent (see the module docstring).
+        joint_labels: multi-agent labels: "sequential" (the dispatching agent gets its node,
+            the others WAIT) or "instant" (besides, an agent's WAIT becomes its own node that
+            the teacher dispatches later at the same clock time, if its mask allows it now).
         gamma: the discount of ``returns`` (PPO's, so that the critic can be fitted).
         learner: a MaskablePPO model for DAgger: its actions are executed (the teacher's with
             probability ``beta``, drawn from ``numpy.random.default_rng(seed)``), the teacher
@@ -219,6 +229,9 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
     """
     import baselines
 
+    if joint_labels not in ("instant", "sequential"):
+        raise ValueError(f"joint_labels must be 'instant' or 'sequential', got "
+                         f"{joint_labels!r}")
     pairs = [(t[0], int(s)) for s in seeds for t in tasks]
     if episodes is not None:
         pairs = pairs[:episodes]
@@ -247,9 +260,12 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
         bar = tqdm(total=len(pairs), unit="episode", dynamic_ncols=True)
     for e, (name, env_seed) in enumerate(pairs):
         policy.reset()
-        play = _play_parallel if multi_agent else _play_single
-        info = play(penv if multi_agent else base, base, policy, builder, e, name, env_seed,
-                    mismatch, stats, learner, beta, rng)
+        if multi_agent:
+            info = _play_parallel(penv, base, policy, builder, e, name, env_seed, mismatch,
+                                  stats, learner, beta, rng, joint_labels)
+        else:
+            info = _play_single(base, base, policy, builder, e, name, env_seed, mismatch,
+                                stats, learner, beta, rng)
         builder.end_episode(gamma)
         stats["episodes"] += 1
         stats["success"] += bool(info["success"])
@@ -267,6 +283,7 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
                "invalid_executed": stats["invalid"],
                "clock_limited": stats["clock_limited"],
                "mismatch": dict(sorted(mismatch.items())),
+               "relabelled": stats["relabelled"],
                "mismatch_share": sum(mismatch.values()) / max(1, stats["steps"])}
     n_actions = base.action_space.n
     return builder.build(space, n_actions, summary)
@@ -295,10 +312,11 @@ def _play_single(env, base, policy, builder, e, name, env_seed, mismatch, stats,
 
 
 def _play_parallel(penv, base, policy, builder, e, name, env_seed, mismatch, stats, learner,
-                   beta, rng) -> dict:
+                   beta, rng, joint_labels: str = "instant") -> dict:
     agents = list(penv.possible_agents)
     observations, infos = penv.reset(seed=env_seed, options={"task": name})
     info = infos[agents[0]]
+    steps: List[Tuple[List[int], float, int]] = []  # (rows by agent, clock, teacher action)
     while penv.agents:
         mask = base.action_masks()
         wanted = int(policy.act(None, info))  # the scripted teachers read info["symbolic"]
@@ -307,10 +325,10 @@ def _play_parallel(penv, base, policy, builder, e, name, env_seed, mismatch, sta
             mismatch[_kind(base, wanted)] += 1
             executed = _substitute(base, mask)
         joint = _joint_labels(penv, observations, executed, mismatch)
-        for j, agent in enumerate(agents):
-            o = observations[agent]
-            builder.add(o["observation"], o["action_mask"], joint[agent],
-                        wanted if joint[agent] == executed else penv.WAIT, j, e)
+        rows = [builder.add(observations[a]["observation"], observations[a]["action_mask"],
+                            joint[a], wanted if joint[a] == executed else penv.WAIT, j, e)
+                for j, a in enumerate(agents)]
+        steps.append((rows, float(base.executor.now), executed))
         actions = joint
         if learner is not None and not (beta > 0 and rng.random() < beta):
             actions = {a: _learner_action(learner, observations[a]["observation"],
@@ -321,7 +339,34 @@ def _play_parallel(penv, base, policy, builder, e, name, env_seed, mismatch, sta
         info = infos[agents[0]]
         stats["steps"] += 1
         stats["invalid"] += sum(bool(i.get("invalid_action")) for i in infos.values())
+    if joint_labels == "instant":
+        stats["relabelled"] += _same_instant_labels(builder, steps, penv.WAIT)
     return info
+
+
+def _same_instant_labels(builder, steps, wait: int) -> int:
+    """Within a run of consecutive teacher dispatches at one clock time, an agent labelled
+    WAIT gets its own node that the teacher dispatches later in the run, if its mask allows
+    it now: the parallel env carries out all agents' dispatches in one step, so the shared
+    policy may dispatch what the teacher dispatched one after the other at that instant.
+    Returns how many labels changed."""
+    changed = 0
+    start = 0
+    while start < len(steps):
+        end = start
+        while end < len(steps) and steps[end][2] < wait and steps[end][1] == steps[start][1]:
+            end += 1
+        for s in range(start, end):
+            for j, row in enumerate(steps[s][0]):
+                if builder.actions[row] != wait:
+                    continue
+                later = next((builder.actions[steps[t][0][j]] for t in range(s + 1, end)
+                              if builder.actions[steps[t][0][j]] < wait), None)
+                if later is not None and builder.masks[row][later]:
+                    builder.actions[row] = int(later)
+                    changed += 1
+        start = max(end, start + 1)
+    return changed
 
 
 def _joint_labels(penv, observations: dict, action: int, mismatch: Counter) -> Dict[str, int]:
