@@ -9,6 +9,7 @@ parameter-shared multi-agent model) is a :class:`ParallelPolicy`. A policy loade
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any, Dict, Protocol, runtime_checkable
 
 
@@ -53,5 +54,16 @@ def load(path):
     return _load(path)
 
 
-from .graph_policy import PlanGraphPolicy as PlanGraphPolicy  # noqa: E402  (torch, SB3)
-__all__ = ["LoadedPolicy", "ParallelPolicy", "Policy", "load"]
+#: The shipped pretrained dispatcher (``planexec eval --policies learned``): a run folder
+PRETRAINED = Path(__file__).parent / "pretrained" / "graph"
+
+
+def __getattr__(name: str):
+    if name == "PlanGraphPolicy":  # imported on first use: it needs torch and SB3
+        from .graph_policy import PlanGraphPolicy
+
+        return PlanGraphPolicy
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+__all__ = ["LoadedPolicy", "ParallelPolicy", "PlanGraphPolicy", "Policy", "PRETRAINED", "load"]

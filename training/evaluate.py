@@ -138,10 +138,26 @@ def episode_seed(seed: int, task: str, run: int) -> int:
 LEARNED = "learned:"
 
 
+def is_learned(name: str) -> bool:
+    """Whether ``name`` is a learned policy: ``learned`` (the shipped pretrained model,
+    ``policies.PRETRAINED``) or ``learned:PATH``."""
+    return name == "learned" or name.startswith(LEARNED)
+
+
+def learned_path(name: str) -> str:
+    """The run folder or model file of a learned policy's name."""
+    if name == "learned":
+        import policies
+
+        return str(policies.PRETRAINED)
+    return name[len(LEARNED):]
+
+
 def make_policy(name: str, env, options: Optional[Dict[str, object]] = None):
-    """A policy by its name in the sweep: a baseline of :mod:`baselines`, or
-    ``learned:PATH`` (a run folder or model file saved by ``planexec train``)."""
-    if name.startswith(LEARNED):
+    """A policy by its name in the sweep: a baseline of :mod:`baselines`, ``learned`` (the
+    shipped pretrained model) or ``learned:PATH`` (a run folder or model file saved by
+    ``planexec train``)."""
+    if is_learned(name):
         return _learned(name).bind(env)
     import baselines
 
@@ -155,7 +171,7 @@ def _learned(name: str):
     if name not in _LOADED:
         import policies
 
-        _LOADED[name] = policies.load(name[len(LEARNED):])
+        _LOADED[name] = policies.load(learned_path(name))
     return _LOADED[name]
 
 
@@ -163,15 +179,15 @@ def check_policy_name(name: str) -> None:
     """Raises ValueError for a name :func:`make_policy` cannot build."""
     import baselines
 
-    if name.startswith(LEARNED):
+    if is_learned(name):
         from policies.learned import model_file
 
-        model = model_file(name[len(LEARNED):])
+        model = model_file(learned_path(name))
         if not model.exists():
             raise ValueError(f"policy {name!r}: {model}: no such model file")
     elif name not in baselines.BASELINES:
         raise ValueError(f"unknown policy {name!r}; choose from "
-                         f"{', '.join(sorted(baselines.BASELINES))} or learned:PATH")
+                         f"{', '.join(sorted(baselines.BASELINES))}, learned or learned:PATH")
 
 
 @dataclass
@@ -233,11 +249,11 @@ class EpisodeRunner:
         import baselines
         from planexec_env.envs import make_delivery_env
 
-        if name.startswith(LEARNED):  # the layout and settings the model was trained with
+        if is_learned(name):  # the layout and settings the model was trained with
             spec = baselines.BaselineSpec(name, None, env_kwargs=_learned(name).env_kwargs)
         else:
             spec = baselines.spec(name)
-        parallel = name.startswith(LEARNED) and _learned(name).multi_agent
+        parallel = is_learned(name) and _learned(name).multi_agent
         key = json.dumps([spec.repairer.__qualname__ if spec.repairer else None,
                           spec.env_kwargs, parallel], sort_keys=True, default=str)
         if key not in self._envs:
@@ -262,7 +278,7 @@ class EpisodeRunner:
         """(policy, env) for a policy name; a multi-agent model gets the parallel env."""
         if name not in self._policies:
             env = self._env_for(name)
-            if name.startswith(LEARNED) and _learned(name).multi_agent:
+            if is_learned(name) and _learned(name).multi_agent:
                 policy = _learned(name)
             else:
                 policy = make_policy(name, env, self.config.policy_options.get(name))

@@ -62,7 +62,10 @@ def _causes(rows: Sequence[dict]) -> Tuple[Tuple[str, float], ...]:
 
 
 def label(policy: str) -> str:
-    """How a policy is named in tables: RO, RP, or the run folder of a learned model."""
+    """How a policy is named in tables: RO, RP, the shipped model (ours: not in the papers),
+    or the run folder of a learned model."""
+    if policy == "learned":
+        return "learned (ours)"
     if policy.startswith("learned:"):
         path = policy[len("learned:"):].rstrip("/")
         if path.endswith(".zip"):

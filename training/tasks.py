@@ -3,13 +3,17 @@
 The paper suite is held out for evaluation. :func:`training_pool` draws problems from the
 generator with the suite's distribution (3 robots, 3-5 machines, 4-8 locations, 2-3 orders)
 from its own master seed, drops any that equals a suite task or whose plan does not fit the
-suite's observation layout, and writes them under the planexec cache. Plans come from the
-default planner through the on-disk plan cache, so a pool is planned once per machine.
+suite's observation layout, and writes them under the planexec cache. As in the suite, a share
+of the pool (``deadline_share``, the suite's 9 of 39 by default) has deadlines: every order of
+a 3-order problem due at twice the makespan of its initial plan (as tight as the suite's).
+Plans come from the default planner through the on-disk plan cache, so a pool is planned once
+per machine.
 """
 
 from __future__ import annotations
 
 import hashlib
+import math
 from pathlib import Path
 from typing import Dict, List, Tuple
 
@@ -17,6 +21,14 @@ import numpy as np
 
 TaskSource = Tuple[str, str, str]
 POOL_MASTER_SEED = 7_000_001  # the suite's is make_suite.MASTER_SEED = 2026
+
+
+def _written(folder: Path, problem) -> Path:
+    """The problem's PDDL file in ``folder`` (written once)."""
+    path = folder / f"{problem.name}.pddl"
+    if not path.exists():
+        path.write_text(problem.to_pddl())
+    return path
 
 
 def _cache_dir() -> Path:
@@ -41,10 +53,15 @@ def suite_layout(suite: str = "paper") -> Dict[str, object]:
                       lambda: make_delivery_env(suite, stochastic=None).layout_kwargs())
 
 
-def training_pool(size: int = 48, seed: int = 0, layout: Dict[str, object] = None
-                  ) -> List[TaskSource]:
+#: The suite's deadlines are 1.5 x Kairos' anytime makespan, which the envs' initial plans
+#: (``DEFAULT_INITIAL_PLANNER``) reach at 0.37-0.57 of the deadline: 2 x their makespan is alike
+DEADLINE_FACTOR = 2.0
+
+
+def training_pool(size: int = 48, seed: int = 0, layout: Dict[str, object] = None,
+                  deadline_share: float = 9 / 39) -> List[TaskSource]:
     """``size`` generated problems as ``(name, domain_file, problem_file)``, the same for the
-    same ``seed``."""
+    same ``seed``; about ``deadline_share`` of them with deadlines."""
     from planexec_env.domains.delivery import DOMAIN_FILE, generate
     from planexec_env.domains.delivery.suite import load_suite
     from planexec_env.planning import DEFAULT_INITIAL_PLANNER, plan_task
@@ -64,13 +81,22 @@ def training_pool(size: int = 48, seed: int = 0, layout: Dict[str, object] = Non
         params = dict(seed=int(rng.integers(0, 2**31)), robots=3,
                       machines=int(rng.integers(3, 6)), locations=int(rng.integers(4, 9)),
                       orders=int(rng.integers(2, 4)))
+        timed = rng.random() < deadline_share
+        if timed:
+            params["orders"] = 3
         problem = generate(**params)
+        if timed:
+            free = load_task(DOMAIN_FILE, _written(folder, problem))
+            result = plan_task(free, DEFAULT_INITIAL_PLANNER, 30.0)
+            if not result.solved:
+                continue
+            due = math.ceil(DEADLINE_FACTOR * result.plan.makespan * 1000) / 1000
+            problem = problem.with_deadlines({w: due for w in problem.destinations},
+                                             name=f"{problem.name}_deadline")
         text = problem.to_pddl()
         if hashlib.sha256(text.encode()).hexdigest() in held_out:
             continue
-        path = folder / f"{problem.name}.pddl"
-        if not path.exists():
-            path.write_text(text)
+        path = _written(folder, problem)
         task = load_task(DOMAIN_FILE, path)
         if len(task.objects_of_type("robot")) > layout["robots"] or \
                 task.num_props > layout["max_props"] or \

@@ -1,0 +1,65 @@
+"""Trains the shipped pretrained dispatcher (``policies/pretrained/graph``) from scratch.
+
+    python benchmarks/train_pretrained.py [--out runs/pretrained] [--install]
+
+A :class:`~policies.graph_policy.PlanGraphPolicy` first clones RO on the generated training
+pool (never the paper suite, which stays held out), then MaskablePPO fine-tunes it with a
+reward that also charges every deadline that passes with the goal unmet. Prints the training
+budget (CPU seconds) and the validation rows; ``--install`` copies ``model.zip`` and
+``config.json`` into ``policies/pretrained/graph`` (what ``planexec eval --policies learned``
+loads).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import shutil
+import time
+from pathlib import Path
+
+CONFIG = dict(
+    policy="graph", pool_size=48, validation_size=8, bc_episodes=288, bc_epochs=10,
+    timesteps=20_480, eval_freq=5_120, checkpoint_freq=10**9, n_envs=1,
+    reward={"deadline": 5.0},
+    ppo={"n_steps": 512, "batch_size": 128, "learning_rate": 1e-4, "gamma": 0.995,
+         "ent_coef": 0.0, "n_epochs": 5},
+)
+
+
+def cpu_seconds() -> float:
+    own, children = (resource.getrusage(who) for who in (resource.RUSAGE_SELF,
+                                                         resource.RUSAGE_CHILDREN))
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="runs/pretrained")
+    parser.add_argument("--install", action="store_true")
+    args = parser.parse_args()
+    from training.train import TrainConfig, train
+
+    began, cpu = time.perf_counter(), cpu_seconds()
+    train(TrainConfig(out=args.out, progress=False, **CONFIG))
+    wall, used = time.perf_counter() - began, cpu_seconds() - cpu
+    out = Path(args.out)
+    saved = json.loads((out / "config.json").read_text())
+    saved["budget"] = {"cpu_seconds": round(used), "wall_seconds": round(wall)}
+    (out / "config.json").write_text(json.dumps(saved, indent=2, default=str))
+    print(f"training budget: {used / 3600:.2f} CPU-hours ({wall / 60:.1f} min wall)")
+    print((out / "eval.csv").read_text())
+    if args.install:
+        import policies
+
+        target = Path(policies.PRETRAINED)
+        target.mkdir(parents=True, exist_ok=True)
+        for name in ("model.zip", "config.json", "eval.csv", "bc.csv", "curves.png"):
+            if (out / name).exists():
+                shutil.copy2(out / name, target / name)
+        print(f"installed into {target}")
+
+
+if __name__ == "__main__":
+    main()
