@@ -18,11 +18,12 @@ RUNS    ?= 10
 WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
 
 # The main job: paper 000's Table 4a on the 39-task suite, RO and RP, $(RUNS) runs per task
-# (the paper's count; 48 s on 2 cores once installed, empty caches, 2026-12-15). Results go to
-# results/paper/results.sqlite as episodes end; a killed run resumes where it stopped.
+# (the paper's count), beside our shipped learned dispatcher (policies/pretrained/graph, not
+# in the paper). Results go to results/paper/results.sqlite as episodes end; a killed run
+# resumes where it stopped.
 run: $(STAMP)
 	$(VENV)/bin/planexec plan $(DOMAIN) $(EXAMPLE)
-	$(VENV)/bin/planexec eval --suite paper --policies ro,rp --runs $(RUNS) \
+	$(VENV)/bin/planexec eval --suite paper --policies ro,rp,learned --runs $(RUNS) \
 		--workers $(WORKERS) --out results/paper
 
 test: $(STAMP)

@@ -322,6 +322,16 @@ def _init_worker(config: EvalConfig) -> None:
     _RUNNER = EpisodeRunner(config)
 
 
+def _init_pool_worker(config: EvalConfig) -> None:
+    """A pool worker: one torch thread for a learned policy (its single-sample forward gains
+    nothing from a second one, which the other workers need)."""
+    if any(is_learned(p) for p in config.policies):
+        import torch
+
+        torch.set_num_threads(1)
+    _init_worker(config)
+
+
 def _run_in_worker(key: EpisodeKey):
     """(key, row, None) or (key, None, error text): an episode that raised is not stored, so
     the next resume retries it."""
@@ -354,7 +364,7 @@ def _local(config: EvalConfig, keys: Sequence[EpisodeKey], workers: int) -> Iter
     from planexec_env.domains.delivery.suite import load_suite
 
     context = multiprocessing.get_context("spawn")
-    with context.Pool(workers, initializer=_init_worker, initargs=(config,)) as pool:
+    with context.Pool(workers, initializer=_init_pool_worker, initargs=(config,)) as pool:
         for _ in pool.imap_unordered(_plan_initial, [e.name for e in load_suite(config.suite)]):
             pass
         yield from pool.imap_unordered(_run_in_worker, keys, chunksize=1)
