@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from stable_baselines3.common.callbacks import BaseCallback
+from test_training import CountInvalid
 
 from training.imitation import (Demonstrations, behaviour_clone, clone_accuracy,
                                 collect_demonstrations)
@@ -160,18 +160,6 @@ def test_multi_agent_demonstrations_give_each_agent_its_nodes(setting, joint_lab
         assert demos.stats["relabelled"] == int((labels != teacher).sum())
     valid = demos.masks[np.arange(len(demos)), demos.actions]
     assert np.array_equal(valid, demos.valid)
-
-
-class CountInvalid(BaseCallback):
-    def __init__(self):
-        super().__init__()
-        self.invalid = self.steps = 0
-
-    def _on_step(self) -> bool:
-        for info in self.locals["infos"]:
-            self.steps += 1
-            self.invalid += bool(info.get("invalid_action"))
-        return True
 
 
 @pytest.mark.parametrize("multi_agent", [False, True])

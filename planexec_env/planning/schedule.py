@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import List
 
-from ..task.model import GroundAction, SnapAction, Task
+from ..task.model import GroundAction, SnapAction, Task, derived
 from .plan import PlanStep, TimeTriggeredPlan, round_time
 
 DEFAULT_EPSILON = 0.001
@@ -71,11 +71,7 @@ class _Mutexes:
 
     @classmethod
     def of(cls, task: Task) -> "_Mutexes":
-        cached = task.__dict__.get("_mutexes")
-        if cached is None:
-            cached = cls(task)
-            object.__setattr__(task, "_mutexes", cached)
-        return cached
+        return derived(task, "_mutexes", cls)
 
     def footprint(self, action: GroundAction, end: bool) -> Footprint:
         key = (action.index, end)

@@ -31,6 +31,16 @@ def bitset(indices) -> int:
     return bits
 
 
+def derived(task: "Task", name: str, build):
+    """``build(task)``, computed once per task and kept on it under ``name`` (what hot paths
+    derive from a compiled task: its sequential view, its mutexes, ...)."""
+    found = task.__dict__.get(name)
+    if found is None:
+        found = build(task)
+        object.__setattr__(task, name, found)
+    return found
+
+
 def bits_of(bits: int) -> List[int]:
     """The indices set in a Python-int bitset, ascending."""
     out = []

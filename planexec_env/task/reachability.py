@@ -22,7 +22,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from .expressions import fluents_of
-from .model import Task, bits_of
+from .model import Task, bits_of, derived
 
 Window = List[Tuple[float, float]]  # closed intervals in which a window proposition holds
 
@@ -93,11 +93,7 @@ class _Actions:
 
     @classmethod
     def of(cls, task: Task) -> "_Actions":
-        cached = task.__dict__.get("_reachability")
-        if cached is None:
-            cached = cls(task)
-            object.__setattr__(task, "_reachability", cached)
-        return cached
+        return derived(task, "_reachability", cls)
 
 
 def unreachable_goals(task: Task, props: int, values, tils: Sequence[Tuple[float, int, bool]]

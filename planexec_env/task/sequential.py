@@ -27,7 +27,7 @@ from typing import Dict, List, Sequence, Tuple
 import numpy as np
 
 from .expressions import Comparison, Expr, fluents_of, holds, simplify, substitute
-from .model import NumericEffect, Task, bitset, index_array
+from .model import NumericEffect, Task, bitset, derived, index_array
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,11 +120,7 @@ def _merge(task: Task, action) -> SequentialAction:
 
 def sequential_view(task: Task) -> Tuple[SequentialAction, ...]:
     """One SequentialAction per ground action of ``task``, same indices."""
-    cached = task.__dict__.get("_sequential")
-    if cached is None:
-        cached = tuple(_merge(task, a) for a in task.actions)
-        object.__setattr__(task, "_sequential", cached)
-    return cached
+    return derived(task, "_sequential", lambda t: tuple(_merge(t, a) for a in t.actions))
 
 
 def simulate(task: Task, actions: Sequence[int]) -> Tuple[bool, int, np.ndarray, int]:

@@ -7,7 +7,7 @@ from typing import Iterable, Optional, Sequence, Tuple
 import numpy as np
 
 from .expressions import to_pddl
-from .model import Task
+from .model import Task, derived
 
 
 def number_literal(x: float) -> str:
@@ -25,13 +25,9 @@ def number_literal(x: float) -> str:
 def _static_init(task: Task) -> list:
     """The init lines no state changes: static facts and static fluents (kept per task: every
     repair problem of an episode repeats them)."""
-    cached = task.__dict__.get("_static_init")
-    if cached is None:
-        cached = list(task.static_facts) + [
-            f"(= {f} {number_literal(v)})"
-            for f, v in zip(task.static_fluents, task.static_values) if not np.isnan(v)]
-        object.__setattr__(task, "_static_init", cached)
-    return cached
+    return derived(task, "_static_init", lambda t: list(t.static_facts) + [
+        f"(= {f} {number_literal(v)})"
+        for f, v in zip(t.static_fluents, t.static_values) if not np.isnan(v)])
 
 
 def problem_text(task: Task, props: int, values: Sequence[float], *,
