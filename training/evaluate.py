@@ -269,9 +269,9 @@ class EpisodeRunner:
             if parallel:
                 from planexec_env.envs.parallel import parallel_env
 
-                self._envs[key] = parallel_env(suite=c.suite, **kwargs)
-            else:
-                self._envs[key] = make_delivery_env(c.suite, **kwargs)
+                self._envs[key] = parallel_env(suite=c.suite, task=c.tasks or None, **kwargs)
+            else:  # only the tasks of the sweep are compiled and planned
+                self._envs[key] = make_delivery_env(c.suite, task=c.tasks or None, **kwargs)
         return self._envs[key]
 
     def policy(self, name: str):

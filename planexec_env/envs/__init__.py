@@ -3,19 +3,22 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import Optional, Sequence, Union
 
 from .dispatch import DispatchEnv, RewardConfig, SymbolicView
 
 
-def make_delivery_env(suite: Optional[str] = "paper", task: Optional[str] = None,
+def make_delivery_env(suite: Optional[str] = "paper",
+                      task: Union[None, str, Sequence[str]] = None,
                       generator: Optional[dict] = None, stochastic="default", **kwargs):
-    """The Robot Delivery env: the paper suite (all 39 tasks, or ``task=`` one of them), or
-    the generator with its parameters (``generator={"machines": 3, "locations": 5, ...}``)."""
+    """The Robot Delivery env: the paper suite (all 39 tasks, or ``task=`` one of them or a
+    list of their names: only those are compiled and planned), or the generator with its
+    parameters (``generator={"machines": 3, "locations": 5, ...}``)."""
     return DispatchEnv(**delivery_kwargs(suite, task, generator, stochastic, **kwargs))
 
 
-def delivery_kwargs(suite: Optional[str] = "paper", task: Optional[str] = None,
+def delivery_kwargs(suite: Optional[str] = "paper",
+                    task: Union[None, str, Sequence[str]] = None,
                     generator: Optional[dict] = None, stochastic="default", **kwargs) -> dict:
     """DispatchEnv arguments for the Robot Delivery domain (see make_delivery_env)."""
     from ..domains.delivery import DOMAIN_FILE, generate, resolve_stochastic
@@ -39,9 +42,11 @@ def delivery_kwargs(suite: Optional[str] = "paper", task: Optional[str] = None,
     else:
         entries = load_suite(suite)
         if task is not None:
-            entries = [e for e in entries if e.name == task]
-            if not entries:
-                raise ValueError(f"no task {task!r} in suite {suite!r}")
+            wanted = [task] if isinstance(task, str) else list(task)
+            unknown = sorted(set(wanted) - {e.name for e in entries})
+            if unknown:
+                raise ValueError(f"no task {', '.join(map(repr, unknown))} in suite {suite!r}")
+            entries = [e for e in entries if e.name in set(wanted)]
         tasks = [(e.name, str(DOMAIN_FILE), e.problem_file) for e in entries]
     return dict(tasks=tasks, generator=gen, stochastic=stochastic, **kwargs)
 

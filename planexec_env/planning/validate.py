@@ -7,6 +7,7 @@ import warnings
 from dataclasses import dataclass
 from fractions import Fraction
 
+from ..task.loader import up_problem
 from ..task.model import Task
 from .plan import TimeTriggeredPlan
 
@@ -18,15 +19,6 @@ class Validation:
 
     def __bool__(self) -> bool:
         return self.valid
-
-
-@functools.lru_cache(maxsize=32)
-def _up_problem(domain_text: str, problem_text: str):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        from unified_planning.io import PDDLReader
-
-        return PDDLReader().parse_problem_string(domain_text, problem_text)
 
 
 def _fraction(x: float) -> Fraction:
@@ -64,7 +56,7 @@ def validate_texts(domain_text: str, problem_text: str, plan: TimeTriggeredPlan)
     from unified_planning.engines.plan_validator import TimeTriggeredPlanValidator
     from unified_planning.engines.results import ValidationResultStatus
 
-    problem = _up_problem(domain_text, problem_text)
+    problem = up_problem(domain_text, problem_text)
     try:
         up_plan = to_up_plan(problem, plan)
     except Exception as e:  # an unknown action or object name

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
@@ -129,6 +130,30 @@ def check_domain_name(domain_text: str, problem_text: str, problem_file: str) ->
                         f"defines '{defined.group(1)}'", problem_file, line)
 
 
+@functools.lru_cache(maxsize=8)
+def _domain_parses(domain_text: str) -> bool:
+    """Parses a domain alone (so that its errors name the domain file), once per text."""
+    _parse_texts(domain_text, None)
+    return True
+
+
+@functools.lru_cache(maxsize=64)
+def up_problem(domain_text: str, problem_text: str):
+    """unified-planning's Problem of two PDDL texts, parsed once per process (the compile and
+    the validation of a task's plans share it; read it, never change it)."""
+    return _parse_texts(domain_text, problem_text)
+
+
+def _parse_texts(domain_text: str, problem_text: Optional[str]):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        from unified_planning.io import PDDLReader
+
+        return PDDLReader().parse_problem_string(
+            domain_text.lstrip("\ufeff"),
+            None if problem_text is None else problem_text.lstrip("\ufeff"))
+
+
 def parse_up_problem(domain_file: PathLike, problem_file: PathLike):
     """Parses the two files with unified-planning's PDDLReader; PDDLError on bad input."""
     domain_file, problem_file = str(domain_file), str(problem_file)
@@ -137,18 +162,14 @@ def parse_up_problem(domain_file: PathLike, problem_file: PathLike):
         _check_balanced(text, file)
     check_requirements(domain_text, domain_file)
     check_domain_name(domain_text, problem_text, problem_file)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        from unified_planning.io import PDDLReader
-
-        try:
-            PDDLReader().parse_problem(domain_file)
-        except Exception as e:  # the parser raises pyparsing, SyntaxError, UPException...
-            raise _translate(e, domain_file) from None
-        try:
-            problem = PDDLReader().parse_problem(domain_file, problem_file)
-        except Exception as e:
-            raise _translate(e, problem_file) from None
+    try:
+        _domain_parses(domain_text)
+    except Exception as e:  # the parser raises pyparsing, SyntaxError, UPException...
+        raise _translate(e, domain_file) from None
+    try:
+        problem = up_problem(domain_text, problem_text)
+    except Exception as e:
+        raise _translate(e, problem_file) from None
     return problem, domain_text, problem_text
 
 
