@@ -41,7 +41,7 @@ from dataclasses import dataclass, field, replace
 from typing import Dict, List, Optional, Protocol, Sequence, Tuple
 
 from planexec_env.planning import TimeTriggeredPlan
-from planexec_env.planning.plan import round_time
+from planexec_env.plans.time_triggered import round_time
 from planexec_env.planning.situated import ExecutingAction, situated_problem
 from planexec_env.plans.graph import PlanContext
 from planexec_env.plans.td_stn import TimeDependentDuration

@@ -21,7 +21,7 @@ from typing import Optional
 
 import numpy as np
 
-from planexec_env.planning.plan import TIME_TOLERANCE
+from planexec_env.plans.time_triggered import TIME_TOLERANCE
 from planexec_env.plans import best_order
 from planexec_env.plans.graph import END
 

@@ -7,7 +7,7 @@ current plan's steps not started yet, in planned order) is cut into macros
 parameterless actions of a classical domain (:mod:`planexec_env.task.classical`), an
 off-the-shelf planner solves it from the observed state, the macros are expanded back into
 their actions, the expanded sequence is checked by simulation, and re-timed into a temporal
-plan (:func:`planexec_env.task.sequential.retime`). TILs are not part of the sequential view:
+plan (:func:`planexec_env.plans.retiming.retime`). TILs are not part of the sequential view:
 a deadline the repaired plan misses shows as a trigger during execution, as for any plan.
 
 - SPMA: the prefixes and suffixes of ``pi_i`` (two or more actions: a one-action macro is the
@@ -36,7 +36,8 @@ from planexec_env.task.classical import classical_domain, classical_problem
 from planexec_env.task.expressions import evaluate, holds
 from planexec_env.task.macros import CONST, MacroAction, bind, build_macro, linear
 from planexec_env.task.model import Task
-from planexec_env.task.sequential import reaches_goal, retime, sequential_view
+from planexec_env.plans.retiming import retime
+from planexec_env.task.sequential import reaches_goal, sequential_view
 from planexec_env.task.writer import problem_text
 
 K_DEFAULT = 6

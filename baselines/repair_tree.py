@@ -42,7 +42,8 @@ import numpy as np
 from planexec_env.sim.repair import PlannerRepairer, RepairRequest, RepairResult
 from planexec_env.task.model import Task, bits_of
 from planexec_env.task.sas import MultiValuedTask, regressed_plan, relevant
-from planexec_env.task.sequential import reaches_goal, retime
+from planexec_env.plans.retiming import retime
+from planexec_env.task.sequential import reaches_goal
 from planexec_env.task.writer import problem_text
 
 BRANCH_OFFSET = 0.34         # Eq. (2b)

@@ -22,7 +22,7 @@ import baselines
 from planexec_env.domains.delivery.suite import load_suite
 from planexec_env.envs import DispatchEnv, make_delivery_env
 from planexec_env.planning import PlanStatus, plan_task
-from planexec_env.planning.plan import TimeTriggeredPlan
+from planexec_env.plans.time_triggered import TimeTriggeredPlan
 from planexec_env.planning.validate import validate, validate_texts
 from planexec_env.sim.repair import RepairRequest, RepairResult
 from planexec_env.sim.timeline import executed_intervals, executed_plan, validate_executed

@@ -12,7 +12,7 @@ from planexec_env.planning import (BestPlanner, LPGPlanner, PlanCache, PlanStatu
                                    PortfolioPlanner, TimeTriggeredPlan, plan_task)
 from planexec_env.planning.eliminate import earliest_schedule, eliminate_actions, without
 from planexec_env.planning.lpg_planner import bounded_lpg
-from planexec_env.planning.plan import PlanStep
+from planexec_env.plans.time_triggered import PlanStep
 from planexec_env.planning.validate import check_texts, validate, validate_texts
 from planexec_env.task import load_task
 

@@ -97,7 +97,7 @@ def test_fast_and_reference_paths_agree(repair_requests):
 
 def test_reuse_is_refused_exactly_when_unified_planning_rejects_the_rest(repair_requests):
     from planexec_env.planning.schedule import separate
-    from planexec_env.task.sequential import retime
+    from planexec_env.plans.retiming import retime
 
     repairer = ReplanRepairer("portfolio", 30.0, cache=PlanCache())
     refused = 0

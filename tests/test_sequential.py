@@ -6,7 +6,8 @@ from planexec_env.planning import PlanCache, plan_task
 from planexec_env.planning.validate import validate
 from planexec_env.task import load_task
 from planexec_env.task.expressions import evaluate
-from planexec_env.task.sequential import retime, sequential_view, simulate
+from planexec_env.plans.retiming import retime
+from planexec_env.task.sequential import sequential_view, simulate
 
 
 def names(task, idx):

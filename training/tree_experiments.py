@@ -34,7 +34,8 @@ from planexec_env.planning import make_planner, plan_task
 from planexec_env.planning.schedule import ground_steps
 from planexec_env.task import load_task
 from planexec_env.task.model import Task
-from planexec_env.task.sequential import reaches_goal, retime, sequential_view, simulate
+from planexec_env.plans.retiming import retime
+from planexec_env.task.sequential import reaches_goal, sequential_view, simulate
 from planexec_env.task.writer import problem_text
 
 from baselines.repair_tree import MAX_DEPTH, MAX_LENGTH

@@ -1,5 +1,6 @@
-"""Planner adapters (Kairos, LPG-td, Fast Downward/LAMA), plan I/O, epsilon separation,
-validation, plan cache.
+"""Planner adapters (Kairos, LPG-td, Fast Downward/LAMA), epsilon separation, validation, plan
+cache. The plan type they return (``PlanStep``, ``TimeTriggeredPlan``, re-exported here) and
+its text I/O live in :mod:`planexec_env.plans.time_triggered`.
 
 Typical use::
 
@@ -21,7 +22,7 @@ from .cache import PlanCache, cache_key, default_cache
 from .fd_planner import FastDownwardPlanner
 from .kairos_planner import KairosPlanner
 from .lpg_planner import LPGPlanner
-from .plan import PlanStep, TimeTriggeredPlan
+from ..plans.time_triggered import PlanStep, TimeTriggeredPlan
 from .portfolio import BestPlanner, PortfolioPlanner
 from .result import PlannerResult, PlanStatus
 from .schedule import DEFAULT_EPSILON, separate

@@ -14,7 +14,7 @@ from __future__ import annotations
 from typing import Callable, Sequence
 
 from ..task.model import Task
-from .plan import PlanStep, TimeTriggeredPlan, round_time
+from ..plans.time_triggered import PlanStep, TimeTriggeredPlan, round_time
 
 Valid = Callable[[TimeTriggeredPlan], bool]
 

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
 from .external import run_killable, task_files
-from .plan import PlanStep, TimeTriggeredPlan
+from ..plans.time_triggered import PlanStep, TimeTriggeredPlan
 from .result import PlannerResult, PlanStatus
 
 

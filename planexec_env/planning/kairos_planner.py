@@ -18,7 +18,7 @@ from __future__ import annotations
 import time
 from typing import Dict, Optional, Sequence, Tuple, Union
 
-from .plan import PlanStep, TimeTriggeredPlan, round_time
+from ..plans.time_triggered import PlanStep, TimeTriggeredPlan, round_time
 from .result import PlannerResult, PlanStatus
 from .worker import shared_worker
 

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 from .external import run_killable, task_files
-from .plan import TimeTriggeredPlan
+from ..plans.time_triggered import TimeTriggeredPlan
 from .result import PlannerResult, PlanStatus
 
 

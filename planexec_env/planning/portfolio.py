@@ -28,7 +28,7 @@ from typing import Dict, List, Optional, Sequence
 
 from .kairos_planner import KairosPlanner
 from .lpg_planner import bounded_lpg
-from .plan import TimeTriggeredPlan
+from ..plans.time_triggered import TimeTriggeredPlan
 from .result import PlannerResult, PlanStatus
 from .schedule import DEFAULT_EPSILON
 from .validate import check_texts

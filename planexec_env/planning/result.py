@@ -6,7 +6,7 @@ import enum
 from dataclasses import dataclass, field
 from typing import Optional
 
-from .plan import TimeTriggeredPlan
+from ..plans.time_triggered import PlanStep, TimeTriggeredPlan
 
 
 class PlanStatus(str, enum.Enum):
@@ -63,8 +63,6 @@ class PlannerResult:
 
     @classmethod
     def from_json(cls, data: dict, cached: bool = False) -> "PlannerResult":
-        from .plan import PlanStep
-
         plan = None
         if data["plan"] is not None:
             plan = TimeTriggeredPlan(tuple(PlanStep(t, a, tuple(args), d)

@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import List
 
 from ..task.model import GroundAction, SnapAction, Task, derived
-from .plan import PlanStep, TimeTriggeredPlan, round_time
+from ..plans.time_triggered import PlanStep, TimeTriggeredPlan, round_time
 
 DEFAULT_EPSILON = 0.001
 

@@ -48,7 +48,7 @@ from ..plans.graph import PlanContext
 from ..task import sexpr
 from ..task.model import Task
 from ..task.writer import number_literal, problem_text
-from .plan import round_time
+from ..plans.time_triggered import round_time
 
 LOCK_PREFIX = "planexec_lock_"
 GO_FACT = "planexec_go"

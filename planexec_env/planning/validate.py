@@ -9,7 +9,7 @@ from fractions import Fraction
 
 from ..task.loader import up_problem
 from ..task.model import Task
-from .plan import TimeTriggeredPlan
+from ..plans.time_triggered import TimeTriggeredPlan
 
 
 @dataclass(frozen=True)

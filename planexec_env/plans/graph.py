@@ -32,7 +32,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..planning.plan import TimeTriggeredPlan
+from .time_triggered import TimeTriggeredPlan
 from ..task.expressions import fluents_of
 from ..task.model import GroundAction, SnapAction, Task, bits_of as _bits, bitset
 

@@ -17,7 +17,7 @@ from typing import Iterable, Tuple
 import numpy as np
 
 from ..kernels import floyd_warshall_inplace, stn_add_constraint, stn_fix_pair
-from ..planning.plan import TIME_TOLERANCE
+from .time_triggered import TIME_TOLERANCE
 
 INF = float("inf")
 #: Slack for rounding: times are sums of durations and epsilons (34.003 - 34.002 < 0.001).

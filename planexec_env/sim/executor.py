@@ -17,7 +17,7 @@ raised since the plan was installed):
   ran long), or a pending node's latest time has passed.
 
 Times: the clock and the plan graph's times are floats at the planners' millisecond
-resolution; two times are compared with the one tolerance ``planning.plan.TIME_TOLERANCE``
+resolution; two times are compared with the one tolerance ``plans.time_triggered.TIME_TOLERANCE``
 (1e-6), never with raw equality. PDDL2.1 needs mutex happenings at least ``epsilon`` apart,
 so a node whose action interferes with a happening less than ``epsilon`` ago waits until then
 (the order extractor and the mask may reorder the plan; what runs stays a valid PDDL2.1 plan).
@@ -32,7 +32,7 @@ from typing import Dict, List, Optional, Set
 import numpy as np
 
 from ..kernels import FLAG_ROWS, OPS, csr, plan_tables, plan_vectors
-from ..planning.plan import TIME_TOLERANCE, TimeTriggeredPlan
+from ..plans.time_triggered import TIME_TOLERANCE, TimeTriggeredPlan
 from ..planning.schedule import Footprint
 from ..plans.graph import END, INSTANT, START, PlanContext, PlanGraph, build_plan_graph
 from ..plans.orders import OrderProblem, OrderState

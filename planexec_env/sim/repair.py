@@ -20,7 +20,7 @@ from ..planning.validate import check_texts
 from ..plans.graph import PlanContext
 from ..task.model import Task
 from ..task.reachability import unreachable_goals
-from ..task.sequential import retime
+from ..plans.retiming import retime
 from ..task.writer import problem_text
 from .patch import patch_sequence
 
@@ -184,7 +184,7 @@ class ReplanRepairer(PlannerRepairer):
 
     The cheapest sufficient repair comes first (``reuse``): the rest of the current plan (its
     steps not started, a failed step included, in planned order), re-timed from now
-    (:func:`~planexec_env.task.sequential.retime`), when Kairos' validator says it still
+    (:func:`~planexec_env.plans.retiming.retime`), when Kairos' validator says it still
     solves the problem from the current state, deadlines included; then (``patch``) the rest
     of the plan with single actions deleted or inserted where it stops applying
     (:mod:`planexec_env.sim.patch`: a machine that switched itself on or off), validated the

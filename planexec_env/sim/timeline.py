@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from typing import Dict, Iterable, List, Optional, Tuple
 
-from ..planning.plan import PlanStep, TimeTriggeredPlan, round_time
+from ..plans.time_triggered import PlanStep, TimeTriggeredPlan, round_time
 from ..planning.validate import Validation, validate
 from ..task.model import Task
 from .world import WorldEvent
@@ -80,8 +80,8 @@ def executed_plan(executor, rounded: bool = False) -> TimeTriggeredPlan:
     time 0 (absolute times, so steps of every plan the episode installed are included).
 
     Times are the world's floats; ``rounded=True`` rounds both ends of every step to
-    :data:`~planexec_env.planning.plan.TIME_DECIMALS` decimals first and takes the duration as
-    their difference (so that start + duration is the rounded end exactly).
+    :data:`~planexec_env.plans.time_triggered.TIME_DECIMALS` decimals first and takes the
+    duration as their difference (so that start + duration is the rounded end exactly).
     """
     task = executor.task
     steps = [_step(task, action, start, end, rounded)

@@ -1,4 +1,4 @@
-"""The sequential (classical) view of a temporal task, and re-timing back to a temporal plan.
+"""The sequential (classical) view of a temporal task.
 
 Each durative action becomes one instantaneous action whose conditions and effects merge its
 snap actions (paper 002 and 003 repair sequential plans):
@@ -13,16 +13,14 @@ Over-all and at-end *numeric* conditions are checked in the state before the act
 unless the action's own start effects change the fluents they read (not the case in the shipped
 domains).
 
-:func:`retime` turns a sequence of actions back into a time-triggered plan: each action starts
-epsilon after the end of the latest earlier action it depends on (shares a proposition or
-fluent with, as condition or effect), independent actions run in parallel. Sound for tasks
-without required concurrency.
+Re-timing an action sequence back into a time-triggered plan is one layer up, in
+:func:`planexec_env.plans.retiming.retime` (the plan type lives in ``plans/``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, List, Sequence, Tuple
+from typing import Dict, Sequence, Tuple
 
 import numpy as np
 
@@ -148,28 +146,3 @@ def reaches_goal(task: Task, actions: Sequence[int], props: int, values) -> bool
             return False
         props, values = view[a].apply(props, values)
     return task.goal_reached(props, values)
-
-
-def retime(task: Task, actions: Sequence[int], epsilon: float = 0.001, start: float = 0.0,
-           values=None):
-    """A time-triggered plan for a sequence of ground actions (see the module docstring);
-    durations are read in ``values`` (default: the initial state's) as the sequence goes."""
-    from ..planning.plan import PlanStep, TimeTriggeredPlan, round_time
-
-    view = sequential_view(task)
-    values = task.init_values.copy() if values is None else np.array(values, dtype=float)
-    props = task.init_bits()
-    ends: List[float] = []
-    steps = []
-    for k, a in enumerate(actions):
-        action = task.actions[a]
-        begin = start
-        for j in range(k):
-            if view[a].depends_on(view[actions[j]]):
-                begin = max(begin, ends[j] + epsilon)
-        duration = action.duration_bounds(values)[0] if action.durative else 0.0
-        ends.append(begin + duration)
-        steps.append(PlanStep(round_time(begin), action.schema, action.args,
-                              round_time(duration) if action.durative else None))
-        props, values = view[a].apply(props, values)
-    return TimeTriggeredPlan(tuple(steps))

@@ -1,4 +1,8 @@
-"""Time-triggered plans: the planners' output, as plain data, with PDDL text I/O."""
+"""Time-triggered plans as plain data, with PDDL plan-text I/O: the value type plans/,
+planning/ and every layer above pass around (the planners' output, the executor's input).
+
+Nothing here imports another part of planexec.
+"""
 
 from __future__ import annotations
 
