@@ -1,6 +1,8 @@
 """DispatchEnv: API checkers on every registered id, the running example end to end, the
 replanning triggers, a planner timeout during REPAIR, determinism and observation sanity."""
 
+import importlib
+import pickle
 import time
 
 import gymnasium as gym
@@ -92,7 +94,7 @@ def test_machine_switched_on_by_an_event_allows_load_before_switch_on():
         if m[load] and ex.status[switch] == 0:
             seen = True
             assert not m[switch]  # its condition (not (machine_on m0)) is believed false
-            assert "precondition_false" in env._info()["triggers"]
+            assert "precondition_false" in env.step_info()["triggers"]
             break
         nodes = [n for n in np.flatnonzero(m[:env.WAIT]) if n != load]
         env.step(int(nodes[0]) if nodes else env.WAIT)
@@ -332,3 +334,54 @@ def test_gym_make_keeps_the_passive_env_checker():
         wrappers.append(type(env))
         env = env.env
     assert PassiveEnvChecker in wrappers
+
+
+def _wrapper_types(env):
+    wrappers = []
+    while hasattr(env, "env"):
+        wrappers.append(type(env))
+        env = env.env
+    return wrappers
+
+
+def test_ids_register_classes_and_keep_the_passive_env_checker():
+    from gymnasium.wrappers import PassiveEnvChecker
+
+    from planexec_env.envs import DeliveryEnv, PDDLDispatchEnv
+
+    env = gym.make("planexec/Delivery-v0", task="delivery_00")
+    assert isinstance(env.spec.entry_point, str)
+    module, _, name = env.spec.entry_point.partition(":")
+    cls = getattr(importlib.import_module(module), name)
+    assert isinstance(cls, type) and cls is DeliveryEnv and type(env.unwrapped) is DeliveryEnv
+    assert env.spec.id == "planexec/Delivery-v0" and env.spec.kwargs == {"task": "delivery_00"}
+    assert PassiveEnvChecker in _wrapper_types(env)
+    obs, info = env.reset(seed=0)  # the passive checker checks the first reset and step
+    assert info["task"] == "delivery_00"
+    env.step(first_valid_policy(env.unwrapped))
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.spec == env.spec and type(clone.unwrapped) is DeliveryEnv
+    assert gym.spec("planexec/Dispatch-v0").entry_point == \
+        "planexec_env.envs.dispatch:PDDLDispatchEnv"
+    assert type(running_env()) is PDDLDispatchEnv  # the functional API builds the classes
+
+
+def test_step_is_composed_of_the_public_step_api():
+    """step() = begin_step, apply, end_step, observe, step_info: the same transition."""
+    a, b = running_env(), running_env()
+    a.reset(seed=4)
+    b.reset(seed=4)
+    assert [t.name for t in a.loaded_tasks()] == ["running_example"]
+    while True:
+        action = first_valid_policy(a)
+        obs, reward, terminated, truncated, info = a.step(action)
+        before = b.begin_step()
+        assert not b.current_mask().flags.writeable
+        r2, t2, tr2 = b.end_step(before, b.apply(action))
+        assert (reward, terminated, truncated) == (r2, t2, tr2) and b.terminated == t2
+        assert info == b.step_info()
+        for key, value in obs.items():
+            np.testing.assert_array_equal(value, b.observe()[key])
+        if terminated or truncated:
+            break
+    assert info["success"]

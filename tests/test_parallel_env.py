@@ -43,11 +43,20 @@ def test_aec_api(name):
 
 
 def test_registered_in_pettingzoo():
+    from planexec_env.envs.parallel import DeliveryParallelEnv
+
+    spec = pettingzoo.spec("parallel", "planexec/Delivery-v0")
+    assert spec.entry_point == "planexec_env.envs.parallel:DeliveryParallelEnv"
     env = pettingzoo.make("parallel", "planexec/Delivery-v0", task="delivery_05")
+    assert type(env) is DeliveryParallelEnv
     assert env.possible_agents == ["r0", "r1", "r2"]
     aec = pettingzoo.make("aec", "planexec/Delivery-v0", task="delivery_05")
     aec.reset(seed=0)
     assert aec.agent_selection == "r0"
+    # the id with an underscore for the slash (PettingZoo uses the name as a file name)
+    assert env.metadata["name"] == str(aec.unwrapped) == "planexec_Delivery-v0"
+    assert DispatchParallelEnv.metadata["name"] == "planexec_Dispatch-v0"
+    assert env.dispatch_env.owner_type == "robot"  # one owner_type, DispatchEnv's default
 
 
 def test_spaces_are_cached_and_masks_int8():
@@ -74,7 +83,7 @@ def test_two_robots_reach_the_goal_with_their_own_nodes():
             mine = np.flatnonzero(mask[:env.WAIT])
             actions[agent] = int(mine[0]) if len(mine) else env.WAIT
             for node in mine:
-                owner = env._env.task.actions[int(graph.actions[node])].args[0]
+                owner = env.dispatch_env.task.actions[int(graph.actions[node])].args[0]
                 assert owner == agent  # each agent is offered only its own nodes
                 owners_seen.add(agent)
         obs, rewards, terms, truncs, infos = env.step(actions)

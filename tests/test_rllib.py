@@ -33,6 +33,21 @@ def test_observations_are_the_flattened_dict_and_the_mask():
             np.testing.assert_allclose(back[key], value, rtol=1e-6)
 
 
+def test_the_rllib_name_is_the_env_id():
+    import gymnasium as gym
+    import pettingzoo
+
+    import planexec_env  # noqa: F401  (registers the ids)
+    from planexec_env.envs import pettingzoo_name
+    from planexec_env.envs.rllib import ENV_NAME
+
+    assert ENV_NAME == "planexec/Delivery-v0"
+    assert ENV_NAME in gym.registry and ENV_NAME in pettingzoo.parallel_registry
+    outer = RLlibObservations(DispatchParallelEnv(RUNNING))
+    assert outer.metadata["name"] == DispatchParallelEnv.metadata["name"] == \
+        pettingzoo_name("planexec/Dispatch-v0")
+
+
 def test_tiny_local_ppo_run_with_action_masking():
     pytest.importorskip("ray.rllib")
     import ray
@@ -47,6 +62,7 @@ def test_tiny_local_ppo_run_with_action_masking():
     ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
     try:
         name = register()
+        assert name == "planexec/Delivery-v0"
         config = (
             PPOConfig()
             .environment(name, env_config={"tasks": RUNNING, "max_steps": 60})

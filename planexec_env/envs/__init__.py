@@ -1,82 +1,78 @@
-"""Gymnasium environments; registration of the ``planexec/...`` ids happens here only."""
+"""Gymnasium environments; registration of the ``planexec/...`` ids happens here only.
+
+One name per env: ``planexec/Delivery-v0`` is the Robot Delivery env's gymnasium id, its
+PettingZoo id and its RLlib env name (``planexec_Delivery-v0``, the same with an underscore,
+as PettingZoo's ``metadata["name"]``: see :func:`pettingzoo_name`); ``planexec/Dispatch-v0``
+is the any-domain env's gymnasium id.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Optional, Sequence, Union
 
-from .dispatch import DispatchEnv, RewardConfig, SymbolicView
+from .delivery import DeliveryEnv, delivery_kwargs
+from .dispatch import DispatchEnv, PDDLDispatchEnv, RewardConfig, SymbolicView
+
+DELIVERY_ID = "planexec/Delivery-v0"
+"""The Robot Delivery env's one name: its gymnasium and PettingZoo id and RLlib env name."""
+DISPATCH_ID = "planexec/Dispatch-v0"
+"""The any-domain env's gymnasium id."""
+
+
+def pettingzoo_name(env_id: str) -> str:
+    """``metadata["name"]`` of the PettingZoo env registered as ``env_id``: the id with its
+    namespace slash made an underscore (``planexec_Delivery-v0``).
+
+    PettingZoo prints ``metadata["name"]`` as ``str(env)`` and uses it as a file name:
+    ``pettingzoo.utils.save_observation`` saves into ``save_dir/str(env)``, and PettingZoo's
+    SB3 tutorials save models as ``f"{env.metadata['name']}_{time}.zip"``; a slash there
+    would make a sub-folder (or fail where the folder is missing). Everything else
+    (gymnasium, PettingZoo's registry, RLlib) takes the id itself.
+    """
+    return env_id.replace("/", "_")
 
 
 def make_delivery_env(suite: Optional[str] = "paper",
                       task: Union[None, str, Sequence[str]] = None,
-                      generator: Optional[dict] = None, stochastic="default", **kwargs):
-    """The Robot Delivery env: the paper suite (all 39 tasks, or ``task=`` one of them or a
-    list of their names: only those are compiled and planned), or the generator with its
-    parameters (``generator={"machines": 3, "locations": 5, ...}``)."""
-    return DispatchEnv(**delivery_kwargs(suite, task, generator, stochastic, **kwargs))
+                      generator: Optional[dict] = None, stochastic="default",
+                      **kwargs) -> DeliveryEnv:
+    """The Robot Delivery env (``planexec/Delivery-v0`` without gymnasium's wrappers): the
+    paper suite (all 39 tasks, or ``task=`` one of them or a list of their names: only those
+    are compiled and planned), or the generator with its parameters
+    (``generator={"machines": 3, "locations": 5, ...}``). See :class:`DeliveryEnv`."""
+    return DeliveryEnv(suite, task, generator, stochastic, **kwargs)
 
 
-def delivery_kwargs(suite: Optional[str] = "paper",
-                    task: Union[None, str, Sequence[str]] = None,
-                    generator: Optional[dict] = None, stochastic="default", **kwargs) -> dict:
-    """DispatchEnv arguments for the Robot Delivery domain (see make_delivery_env)."""
-    from ..domains.delivery import DOMAIN_FILE, generate, resolve_stochastic
-    from ..domains.delivery.suite import load_suite
-
-    stochastic = resolve_stochastic(stochastic)
-    tasks = None
-    gen = None
-    if generator is not None:
-        import tempfile
-
-        folder = Path(tempfile.mkdtemp(prefix="planexec-generated-"))
-        params = dict(generator)
-
-        def gen(seed: int):
-            problem = generate(seed, **params)
-            path = folder / f"{problem.name}.pddl"
-            if not path.exists():
-                path.write_text(problem.to_pddl())
-            return problem.name, str(DOMAIN_FILE), str(path)
-    else:
-        entries = load_suite(suite)
-        if task is not None:
-            wanted = [task] if isinstance(task, str) else list(task)
-            unknown = sorted(set(wanted) - {e.name for e in entries})
-            if unknown:
-                raise ValueError(f"no task {', '.join(map(repr, unknown))} in suite {suite!r}")
-            entries = [e for e in entries if e.name in set(wanted)]
-        tasks = [(e.name, str(DOMAIN_FILE), e.problem_file) for e in entries]
-    return dict(tasks=tasks, generator=gen, stochastic=stochastic, **kwargs)
-
-
-def make_dispatch_env(domain: str, problem: str, stochastic: Optional[str] = None, **kwargs):
-    """Any PDDL2.1 domain and problem, with an optional stochastic model (TOML)."""
-    return DispatchEnv([(Path(problem).stem, str(domain), str(problem))],
-                       stochastic=stochastic, **kwargs)
+def make_dispatch_env(domain: Union[str, Path], problem: Union[str, Path],
+                      stochastic: Optional[str] = None, **kwargs) -> PDDLDispatchEnv:
+    """Any PDDL2.1 domain and problem, with an optional stochastic model (TOML)
+    (``planexec/Dispatch-v0`` without gymnasium's wrappers). See :class:`PDDLDispatchEnv`."""
+    return PDDLDispatchEnv(domain, problem, stochastic, **kwargs)
 
 
 def register_envs() -> None:
+    """Registers ``planexec/Delivery-v0`` and ``planexec/Dispatch-v0`` with gymnasium
+    (class entry points, gymnasium's passive env checker on) and ``planexec/Delivery-v0``
+    with PettingZoo (parallel: the class; AEC: PettingZoo's conversion of it)."""
     from gymnasium.envs.registration import register, registry
 
-    # gymnasium's passive env checker stays on (it checks the spaces and the first reset and
-    # step); the entry points are factories: Delivery-v0 resolves the suite and its tasks
-    if "planexec/Delivery-v0" not in registry:
-        register(id="planexec/Delivery-v0", entry_point="planexec_env.envs:make_delivery_env")
-    if "planexec/Dispatch-v0" not in registry:
-        register(id="planexec/Dispatch-v0", entry_point="planexec_env.envs:make_dispatch_env")
+    if DELIVERY_ID not in registry:
+        register(id=DELIVERY_ID, entry_point="planexec_env.envs.delivery:DeliveryEnv")
+    if DISPATCH_ID not in registry:
+        register(id=DISPATCH_ID, entry_point="planexec_env.envs.dispatch:PDDLDispatchEnv")
     try:  # PettingZoo's registry exists from 1.27 on
         from pettingzoo import aec_registry, parallel_registry
         from pettingzoo import register as pz_register
     except ImportError:
         return
-    if "planexec/Delivery-v0" not in parallel_registry:
-        pz_register("parallel", "planexec/Delivery-v0",
-                    entry_point="planexec_env.envs.parallel:parallel_env")
-    if "planexec/Delivery-v0" not in aec_registry:
-        pz_register("aec", "planexec/Delivery-v0", entry_point="planexec_env.envs.parallel:env")
+    if DELIVERY_ID not in parallel_registry:
+        pz_register("parallel", DELIVERY_ID,
+                    entry_point="planexec_env.envs.parallel:DeliveryParallelEnv")
+    if DELIVERY_ID not in aec_registry:
+        pz_register("aec", DELIVERY_ID, entry_point="planexec_env.envs.parallel:env")
 
 
-__all__ = ["DispatchEnv", "RewardConfig", "SymbolicView", "delivery_kwargs",
-           "make_delivery_env", "make_dispatch_env", "register_envs"]
+__all__ = ["DELIVERY_ID", "DISPATCH_ID", "DeliveryEnv", "DispatchEnv", "PDDLDispatchEnv",
+           "RewardConfig", "SymbolicView", "delivery_kwargs", "make_delivery_env",
+           "make_dispatch_env", "pettingzoo_name", "register_envs"]

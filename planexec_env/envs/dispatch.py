@@ -161,6 +161,15 @@ class DispatchEnv(gym.Env):
     tests may compare whole infos: wall-clock timings are not in ``info`` but in
     :meth:`timings`.
 
+    ## Composing a step
+    ``step(action)`` is ``before = begin_step()``, ``reward = apply(action)``,
+    ``end_step(before, reward)``, then ``observe()`` and ``step_info()``. The multi-agent env
+    (:class:`~planexec_env.envs.parallel.DispatchParallelEnv`) calls :meth:`apply` once per
+    agent's action between one :meth:`begin_step` and one :meth:`end_step`, reading
+    :meth:`current_mask` (cached, read-only) and :attr:`terminated` in between;
+    :meth:`loaded_tasks` gives the compiled tasks (its agents are a task's ``owner_type``
+    objects).
+
     ## Arguments
     tasks: ``[(name, domain_file, problem_file)]`` to draw from; generator: ``seed -> (name,
     domain_file, problem_file)`` instead; stochastic: the TOML model (None: deterministic);
@@ -278,6 +287,15 @@ class DispatchEnv(gym.Env):
                 "max_deadlines": L.max_deadlines, "robots": L.robots, "schemas": list(L.schemas),
                 "max_edges": L.max_edges}
 
+    def loaded_tasks(self) -> List[Task]:
+        """The compiled tasks the env holds, in load order: those of ``tasks``, the
+        generator's seed-0 sample (which sized the layout), then any drawn since.
+
+        Returns:
+            list[Task]: a new list (the tasks themselves are shared, not copies).
+        """
+        return list(self._task_cache.values())
+
     # --- tasks ----------------------------------------------------------------------------
 
     def _load(self, domain: str, problem: str) -> Task:
@@ -337,31 +355,51 @@ class DispatchEnv(gym.Env):
         self._terminated = False
         self._last_invalid = False
         self._mask_key = None
-        return self._observation(), self._info()
+        return self.observe(), self.step_info()
 
     def step(self, action):
         if self.executor is None:
             raise RuntimeError("call reset() before step()")
         if self._terminated:
             self._last_invalid = True
-            return self._observation(), 0.0, True, False, self._info()
-        before = self._begin_step()
-        reward = self._act(int(action))
-        reward, terminated, truncated = self._end_step(before, reward)
-        return self._observation(), reward, terminated, truncated, self._info()
+            return self.observe(), 0.0, True, False, self.step_info()
+        before = self.begin_step()
+        reward = self.apply(int(action))
+        reward, terminated, truncated = self.end_step(before, reward)
+        return self.observe(), reward, terminated, truncated, self.step_info()
 
-    # The three parts of a step, shared with the multi-agent env (several _act per step).
+    # --- composing a step -----------------------------------------------------------------
+    # step() is begin_step(), apply(action), end_step(); the multi-agent env calls apply()
+    # once per agent's action between one begin_step() and one end_step().
 
-    def _begin_step(self) -> float:
+    def begin_step(self) -> float:
+        """Start a step: clears the invalid-action flag of the last step.
+
+        Returns:
+            float: the clock before the step; pass it to :meth:`end_step`.
+        """
         self._last_invalid = False
         return self.executor.now
 
-    def _act(self, action: int) -> float:
-        """Carries out one action; returns its immediate reward (penalties)."""
+    def apply(self, action: int) -> float:
+        """Carry out one action in the current state, without ending the step.
+
+        An action outside the action space or unmasked (see :meth:`current_mask`) is a no-op
+        that marks the step invalid (``info["invalid_action"]``). REPAIR may end the episode
+        (the repairer found no plan, see :attr:`terminated`); after the episode ended it
+        does nothing.
+
+        Args:
+            action: a plan node index, ``WAIT`` or ``REPAIR``.
+
+        Returns:
+            float: the action's immediate reward: ``-invalid`` for an invalid action,
+            ``-replan`` for a REPAIR, else 0 (the rest is computed by :meth:`end_step`).
+        """
         ex, cfg = self.executor, self.reward_config
         if self._terminated:
             return 0.0
-        if action < 0 or action >= self.action_space.n or not self._current_mask()[action]:
+        if action < 0 or action >= self.action_space.n or not self.current_mask()[action]:
             self._last_invalid = True
             return -cfg.invalid
         if action == self.WAIT:
@@ -377,7 +415,18 @@ class DispatchEnv(gym.Env):
         ex.dispatch(action)
         return 0.0
 
-    def _end_step(self, before: float, reward: float):
+    def end_step(self, before: float, reward: float = 0.0) -> Tuple[float, bool, bool]:
+        """End a step begun by :meth:`begin_step`: counts it, adds the reward terms of what
+        happened in it (time elapsed, action failures, goal facts achieved, deadlines passed,
+        success or dead end) and checks truncation.
+
+        Args:
+            before: the clock :meth:`begin_step` returned.
+            reward: the sum of the step's :meth:`apply` rewards.
+
+        Returns:
+            tuple[float, bool, bool]: the step's reward, terminated, truncated.
+        """
         ex, cfg = self.executor, self.reward_config
         self._steps += 1
         reward -= cfg.time * (ex.now - before)
@@ -405,13 +454,44 @@ class DispatchEnv(gym.Env):
                 else "step limit"
         return float(reward), self._terminated, truncated
 
-    def action_masks(self) -> np.ndarray:
-        """np.int8 over the action space (see the class docstring's Action Space)."""
-        return self._current_mask().copy()
+    @property
+    def terminated(self) -> bool:
+        """Whether the episode has ended (success or dead end); truncation is not counted."""
+        return self._terminated
 
-    def _current_mask(self) -> np.ndarray:
-        """The action mask of the current state, cached per executor state (not a copy:
-        read it, do not change it)."""
+    def observe(self) -> dict:
+        """The observation of the current state (see Observation Space)."""
+        return build_observation(self.layout, self.executor, self.current_mask(),
+                                 self._owners, self._schema_ids)
+
+    def step_info(self) -> dict:
+        """The ``info`` dict of the current state (see Info), as step() returns it."""
+        ex = self.executor
+        m = ex.metrics
+        info = {"task": self.task_name, "triggers": sorted(ex.triggers),
+                "invalid_action": self._last_invalid, "replans": m.replans,
+                "actions_executed": m.actions_executed, "failures": m.failures,
+                "success": bool(ex.done), "gat": m.goal_time,
+                "failure_reason": m.failure_reason or self._failure_reason,
+                "replan_causes": dict(m.replan_causes), "clock_limited": m.clock_limited,
+                "clock": ex.now}
+        if self.symbolic_info:
+            info["symbolic"] = SymbolicView(ex)
+        return info
+
+    def action_masks(self) -> np.ndarray:
+        """np.int8 over the action space (see the class docstring's Action Space); a copy."""
+        return self.current_mask().copy()
+
+    def current_mask(self) -> np.ndarray:
+        """The action mask of the current state, as :meth:`action_masks` but not a copy.
+
+        It is cached per executor state and read-only (writing to it raises); it stays
+        valid as a record of the state it was computed in after the state changes.
+
+        Returns:
+            np.ndarray: np.int8 of shape ``(max_nodes + 2,)``, 1 = allowed.
+        """
         ex = self.executor
         key = None if ex is None else (id(ex), ex.state_key, self._terminated)
         if key is not None and key == self._mask_key:
@@ -430,6 +510,7 @@ class DispatchEnv(gym.Env):
                 # a trigger since the last dispatch, or nothing to dispatch or run
                 out[self.REPAIR] = ex.has_recent_triggers or (
                     not np.count_nonzero(out[:self.max_nodes]) and not ex.world.running)
+        out.flags.writeable = False
         self._mask_key, self._mask_value = key, out
         return out
 
@@ -469,20 +550,17 @@ class DispatchEnv(gym.Env):
     def _goals_achieved(self) -> int:
         return (self.executor.world.props & self.task.goal_pos_bits).bit_count()
 
-    def _observation(self) -> dict:
-        return build_observation(self.layout, self.executor, self._current_mask(),
-                                 self._owners, self._schema_ids)
 
-    def _info(self) -> dict:
-        ex = self.executor
-        m = ex.metrics
-        info = {"task": self.task_name, "triggers": sorted(ex.triggers),
-                "invalid_action": self._last_invalid, "replans": m.replans,
-                "actions_executed": m.actions_executed, "failures": m.failures,
-                "success": bool(ex.done), "gat": m.goal_time,
-                "failure_reason": m.failure_reason or self._failure_reason,
-                "replan_causes": dict(m.replan_causes), "clock_limited": m.clock_limited,
-                "clock": ex.now}
-        if self.symbolic_info:
-            info["symbolic"] = SymbolicView(ex)
-        return info
+class PDDLDispatchEnv(DispatchEnv):
+    """``planexec/Dispatch-v0``: :class:`DispatchEnv` over one PDDL2.1 domain and problem.
+
+    ## Arguments
+    domain, problem: the PDDL2.1 files (the task is named after the problem file's stem);
+    stochastic: a TOML path or a :class:`~planexec_env.sim.StochasticModel` (None: a
+    deterministic world); everything else: :class:`DispatchEnv`'s keyword arguments.
+    """
+
+    def __init__(self, domain: Union[str, Path], problem: Union[str, Path],
+                 stochastic: Optional[Union[str, Path, StochasticModel]] = None, **kwargs):
+        super().__init__([(Path(problem).stem, str(domain), str(problem))],
+                         stochastic=stochastic, **kwargs)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Sequence, Union
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from . import DELIVERY_ID, DISPATCH_ID, pettingzoo_name
+from .delivery import delivery_kwargs
 from .dispatch import DispatchEnv
 
 
@@ -47,22 +49,30 @@ class DispatchParallelEnv(ParallelEnv):
     ## Episode End
     As :class:`DispatchEnv`, for all agents at once; agents are removed from ``agents`` when the
     episode ends. ``state()`` is the flattened shared observation, for centralised critics.
+
+    ## Arguments
+    Those of :class:`DispatchEnv`; its ``owner_type`` (``"robot"`` by default) is the PDDL
+    type whose objects are the agents. :attr:`dispatch_env` is the DispatchEnv it drives.
+
+    ``metadata["name"]`` is ``planexec_Dispatch-v0``: the multi-agent view of
+    ``planexec/Dispatch-v0``, with an underscore for the slash since PettingZoo uses the
+    name as a file name (see :func:`planexec_env.envs.pettingzoo_name`).
     """
 
-    metadata = {"render_modes": ["ansi", "rgb_array"], "name": "planexec_dispatch_v0",
+    metadata = {"render_modes": ["ansi", "rgb_array"], "name": pettingzoo_name(DISPATCH_ID),
                 "is_parallelizable": True}
 
-    def __init__(self, *args, owner_type: str = "robot", **kwargs):
-        self._env = DispatchEnv(*args, owner_type=owner_type, **kwargs)
+    def __init__(self, *args, **kwargs):
+        self._env = DispatchEnv(*args, **kwargs)
+        owner_type = self._env.owner_type
         self.render_mode = self._env.render_mode
-        samples = list(self._env._task_cache.values())
+        samples = self._env.loaded_tasks()
         names = [tuple(t.objects_of_type(owner_type)) for t in samples]
         if len(set(names)) == 1 and names[0]:
             self.possible_agents = list(names[0])
         else:  # tasks with other robot names: generic agent names by object order
             self.possible_agents = [f"robot_{i}" for i in range(self._env.layout.robots)]
         self.agents: List[str] = []
-        self._robot_type = owner_type
         n = self._env.max_nodes
         inner = dict(self._env.observation_space.spaces)
         inner["owned"] = spaces.Box(0.0, 1.0, (n,), np.float32)
@@ -84,7 +94,14 @@ class DispatchParallelEnv(ParallelEnv):
         return self._act_spaces[agent]
 
     @property
+    def dispatch_env(self) -> DispatchEnv:
+        """The single-agent :class:`DispatchEnv` whose task, plan, world and executor the
+        agents share."""
+        return self._env
+
+    @property
     def executor(self):
+        """The shared executor (``dispatch_env.executor``)."""
         return self._env.executor
 
     def timings(self) -> Dict[str, float]:
@@ -104,7 +121,7 @@ class DispatchParallelEnv(ParallelEnv):
         env = self._env
         if not self.agents:
             raise RuntimeError("step() after the episode ended: call reset()")
-        before = env._begin_step()
+        before = env.begin_step()
         penalties = {a: 0.0 for a in self.agents}
         conflicts = {a: False for a in self.agents}
         invalid = {a: False for a in self.agents}
@@ -118,24 +135,24 @@ class DispatchParallelEnv(ParallelEnv):
                 invalid[agent] = True
                 penalties[agent] -= env.reward_config.invalid
                 continue
-            if not env._current_mask()[action]:
+            if not env.current_mask()[action]:
                 if self._was_valid_at_start(action):
                     conflicts[agent] = True
                 else:
                     invalid[agent] = True
                     penalties[agent] -= env.reward_config.invalid
                 continue
-            team += env._act(action)
+            team += env.apply(action)
             acted = True
-        if any(action == self.REPAIR for _, action in dispatches) and not env._terminated:
-            team += env._act(self.REPAIR)
+        if any(action == self.REPAIR for _, action in dispatches) and not env.terminated:
+            team += env.apply(self.REPAIR)
             acted = True
             self._set_owners(self._owner_vector())
         if not acted and any(action == self.WAIT for _, action in dispatches):
-            team += env._act(self.WAIT)
-        team, terminated, truncated = env._end_step(before, team)
+            team += env.apply(self.WAIT)
+        team, terminated, truncated = env.end_step(before, team)
         self._mask_at_start = None
-        info = env._info()
+        info = env.step_info()
         obs = self._observations()
         rewards = {a: team + penalties[a] for a in self.agents}
         terminations = {a: terminated for a in self.agents}
@@ -146,7 +163,7 @@ class DispatchParallelEnv(ParallelEnv):
         return obs, rewards, terminations, truncations, infos
 
     def state(self) -> np.ndarray:
-        obs = self._env._observation()
+        obs = self._env.observe()
         return np.concatenate([np.asarray(v, dtype=np.float32).ravel() for v in obs.values()])
 
     def render(self):
@@ -159,7 +176,7 @@ class DispatchParallelEnv(ParallelEnv):
 
     def _owner_vector(self) -> np.ndarray:
         task = self._env.task
-        robots = task.objects_of_type(self._robot_type)
+        robots = task.objects_of_type(self._env.owner_type)
         owners = np.full(self._env.max_nodes, -1, dtype=np.int64)
         g = self._env.executor.graph
         for n in range(1, min(g.num_nodes, self._env.max_nodes)):
@@ -192,8 +209,8 @@ class DispatchParallelEnv(ParallelEnv):
 
     def _observations(self) -> dict:
         env = self._env
-        shared = env._observation()
-        mask = env._current_mask()  # cached per state and never written to: safe to keep
+        shared = env.observe()
+        mask = env.current_mask()  # cached per state and read-only: safe to keep
         self._mask_at_start = mask
         out = {}
         for agent in self.agents:
@@ -210,15 +227,31 @@ class DispatchParallelEnv(ParallelEnv):
         return {**info, "invalid_action": invalid, "conflict": conflict}
 
 
-def parallel_env(**kwargs) -> DispatchParallelEnv:
-    """The parallel env; the Delivery suite by default (``make_delivery_env``'s arguments)."""
-    from . import delivery_kwargs
+class DeliveryParallelEnv(DispatchParallelEnv):
+    """``planexec/Delivery-v0`` in PettingZoo: :class:`DispatchParallelEnv` over the Robot
+    Delivery domain, with :class:`~planexec_env.envs.delivery.DeliveryEnv`'s arguments
+    (``suite``, ``task``, ``generator``, ``stochastic``, then DispatchEnv's).
 
-    return DispatchParallelEnv(**delivery_kwargs(**kwargs))
+    ``metadata["name"]`` is ``planexec_Delivery-v0``: the env's id with an underscore for
+    the slash, since PettingZoo uses the name as a file name (see
+    :func:`planexec_env.envs.pettingzoo_name`).
+    """
+
+    metadata = dict(DispatchParallelEnv.metadata, name=pettingzoo_name(DELIVERY_ID))
+
+    def __init__(self, suite: Optional[str] = "paper",
+                 task: Union[None, str, Sequence[str]] = None,
+                 generator: Optional[dict] = None, stochastic="default", **kwargs):
+        super().__init__(**delivery_kwargs(suite, task, generator, stochastic, **kwargs))
+
+
+def parallel_env(**kwargs) -> DeliveryParallelEnv:
+    """The parallel env; the Delivery suite by default (``make_delivery_env``'s arguments)."""
+    return DeliveryParallelEnv(**kwargs)
 
 
 def env(**kwargs):
-    """The AEC version, through PettingZoo's conversion."""
+    """The AEC version of ``planexec/Delivery-v0``, through PettingZoo's conversion."""
     from pettingzoo.utils.conversions import parallel_to_aec
 
     return parallel_to_aec(parallel_env(**kwargs))

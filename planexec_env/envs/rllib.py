@@ -9,21 +9,29 @@ fixed order) and the mask as int8 0/1 (as PettingZoo's tests sample it). It need
 named RLlib env::
 
     from planexec_env.envs.rllib import register
-    register()                                  # "planexec_delivery"
-    config = PPOConfig().environment("planexec_delivery", env_config={"task": "delivery_00"})
+    register()                                  # "planexec/Delivery-v0"
+    config = PPOConfig().environment("planexec/Delivery-v0", env_config={"task": "delivery_00"})
 
-``env_config`` holds the keyword arguments of :func:`planexec_env.envs.parallel.parallel_env`.
+``env_config`` holds the keyword arguments of :func:`planexec_env.envs.parallel.parallel_env`
+(or DispatchParallelEnv's, with ``tasks``). The name is the env's gymnasium and PettingZoo
+id (RLlib looks a registered name up before anything else, so the slash is fine there);
+``"planexec_delivery"``, its earlier name, still works with a DeprecationWarning.
 """
 
 from __future__ import annotations
 
+import warnings
 from typing import Dict
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-ENV_NAME = "planexec_delivery"
+from . import DELIVERY_ID
+
+ENV_NAME = DELIVERY_ID
+"""The RLlib env name :func:`register` uses: ``planexec/Delivery-v0``."""
+DEPRECATED_ENV_NAME = "planexec_delivery"
 
 
 class RLlibObservations(ParallelEnv):
@@ -36,6 +44,7 @@ class RLlibObservations(ParallelEnv):
 
     ## Action Space, Rewards, Episode End
     Those of the wrapped env (unmasked actions are no-ops with a penalty there).
+    ``metadata`` (its ``name`` included) is the wrapped env's.
 
     ## Arguments
     env: a :class:`~planexec_env.envs.parallel.DispatchParallelEnv`.
@@ -43,7 +52,7 @@ class RLlibObservations(ParallelEnv):
 
     def __init__(self, env):
         self.env = env
-        self.metadata = dict(env.metadata, name="planexec_dispatch_rllib_v0")
+        self.metadata = dict(env.metadata)
         self.possible_agents = list(env.possible_agents)
         self.render_mode = getattr(env, "render_mode", None)
         self._spaces: Dict[str, spaces.Dict] = {}
@@ -108,9 +117,18 @@ def rllib_env(env_config: dict):
     return ParallelPettingZooEnv(rllib_observations(**dict(env_config)))
 
 
+def _deprecated_rllib_env(env_config: dict):
+    warnings.warn(f"the RLlib env name {DEPRECATED_ENV_NAME!r} is deprecated: use "
+                  f"{ENV_NAME!r}", DeprecationWarning, stacklevel=2)
+    return rllib_env(env_config)
+
+
 def register(name: str = ENV_NAME) -> str:
-    """Registers :func:`rllib_env` with Ray Tune under ``name``; returns the name."""
+    """Registers :func:`rllib_env` with Ray Tune under ``name`` (by default also under the
+    deprecated ``"planexec_delivery"``, which warns); returns the name."""
     from ray.tune.registry import register_env
 
     register_env(name, rllib_env)
+    if name == ENV_NAME:
+        register_env(DEPRECATED_ENV_NAME, _deprecated_rllib_env)
     return name
