@@ -11,6 +11,11 @@
                                        # planexec eval --policies ro,rp,learned:DIR
 
 Bad input is reported in one line on stderr with exit code 2, never a traceback.
+
+This module only parses and checks the arguments and turns bad input into that exit; each
+command's work is one function of the module that owns it (``planning.commands``, and
+``training.evaluate``, ``tables``, ``train``, ``situated``, ``macro_experiments``,
+``tree_experiments``), imported when the command runs.
 """
 
 from __future__ import annotations
@@ -92,253 +97,72 @@ def _subset_of(choices: Sequence[str]) -> Callable[[str], Tuple[str, ...]]:
     return parse
 
 
-def _plan(args) -> int:
-    from .planning import plan_task
-    from .planning.validate import validate
-    from .task import load_task
+# --- the commands: each calls the one function that does its work, imported on use so that
+# ``planexec --help`` imports none of them
 
-    task = load_task(args.domain, args.problem)
-    result = plan_task(task, args.planner, args.time_limit, use_cache=not args.no_cache)
-    if not result.solved:
-        print(f"; {args.planner}: {result.status.value}: {result.reason}", file=sys.stderr)
-        if result.stderr:
-            print(result.stderr, file=sys.stderr)
-        return 1
-    check = validate(task, result.plan)
-    print(f"; task {task.name}: {len(task.actions)} ground actions, {task.num_props} "
-          f"propositions, {task.num_fluents} numeric fluents")
-    print(f"; planner {result.planner} in {result.time:.3f} s"
-          f"{' (cached)' if result.cached else ''}; makespan {result.plan.makespan:.3f}")
-    print(result.plan.to_text())
-    print(f"; valid: {'yes' if check.valid else 'no: ' + check.reason}")
-    return 0 if check.valid else 1
+def _plan(args) -> int:
+    from .planning.commands import plan_command
+
+    return plan_command(args.domain, args.problem, planner=args.planner,
+                        time_limit=args.time_limit, use_cache=not args.no_cache)
 
 
 def _suite(args) -> int:
-    import time
+    from .planning.commands import suite_command
 
-    from .domains.delivery.suite import load_suite
-    from .planning import plan_task
-    from .planning.validate import validate
-
-    failures = 0
-    print(f"{'task':<24} {'actions':>7} {'plan':>5} {'makespan':>9} {'time s':>7}  valid")
-    for entry in load_suite():
-        task = entry.task()
-        began = time.perf_counter()
-        result = plan_task(task, args.planner, args.time_limit, use_cache=not args.no_cache)
-        elapsed = time.perf_counter() - began
-        if result.solved:
-            ok = validate(task, result.plan)
-            print(f"{entry.name:<24} {len(task.actions):>7} {len(result.plan):>5} "
-                  f"{result.plan.makespan:>9.3f} {elapsed:>7.3f}  {'yes' if ok else 'NO'}")
-            failures += not ok.valid
-        else:
-            print(f"{entry.name:<24} {len(task.actions):>7} {'-':>5} {'-':>9} {elapsed:>7.3f}"
-                  f"  {result.status.value}: {result.reason}")
-            failures += 1
-    return 1 if failures else 0
+    return suite_command(planner=args.planner, time_limit=args.time_limit,
+                         use_cache=not args.no_cache)
 
 
 def _eval(args) -> int:
-    from pathlib import Path
+    from training.evaluate import eval_command
 
-    from training.evaluate import EvalConfig, check_config, check_workers, run_sweep
-    from training.tables import terminal, write_tables
-
-    policies = args.policies
-    options = {}
-    if args.ro_max_seconds is not None:
-        options["ro"] = {"max_seconds": args.ro_max_seconds}
-    config = EvalConfig(suite=args.suite, policies=policies,
-                        runs=10 if args.full else args.runs, seed=args.seed,
-                        tasks=args.tasks,
+    return eval_command(out=args.out, suite=args.suite, policies=args.policies,
+                        runs=10 if args.full else args.runs, seed=args.seed, tasks=args.tasks,
                         planner=args.planner, initial_planner=args.initial_planner,
-                        plan_time_limit=args.time_limit,
-                        stochastic=args.stochastic, policy_options=options)
-    check_workers(args.workers, args.backend)
-    check_config(config)  # before the sweep: policies, tasks, stochastic model
-    out = Path(args.out)
-    results = out / "results.sqlite"
-    keys = len(config.keys())
-    print(f"planexec eval: {keys} episodes ({len(config.entries())} tasks x "
-          f"{len(policies)} policies x {config.runs} runs), config {config.config_hash()}, "
-          f"results in {results}", file=sys.stderr)
-    summary = run_sweep(config, results, workers=args.workers, backend=args.backend,
-                        address=args.address, progress=not args.no_progress)
-    print(f"planexec eval: {summary.ran} episodes run, {summary.already_done} already in the "
-          f"results file, {len(summary.errors)} raised, {summary.seconds:.0f} s",
-          file=sys.stderr)
-    from training.results import ResultsStore
-
-    with ResultsStore(results) as store:
-        rows = store.rows(summary.config_hash)
-    rows = [r for r in rows if r["policy"] in policies and r["run"] < config.runs and
-            r["task"] in {e.name for e in config.entries()}]
-    cells = write_tables(rows, out, policies)
-    print(terminal(cells))
-    limited = sum(1 for r in rows if r.get("clock_limited"))
-    print(f"clock-limited episodes: {limited} of {len(rows)} (a planner call or a decision met "
-          f"its wall-clock safety net: not guaranteed to reproduce)")
-    print(f"tables: {out / 'table4a.md'}, {out / 'table4a.csv'}, {out / 'table4a.png'}")
-    return 1 if summary.errors else 0
+                        time_limit=args.time_limit, stochastic=args.stochastic,
+                        ro_max_seconds=args.ro_max_seconds, workers=args.workers,
+                        backend=args.backend, address=args.address,
+                        progress=not args.no_progress)
 
 
 def _train(args) -> int:
-    from training.train import TrainConfig, train
+    from training.train import train_command
 
-    if args.env != "planexec/Delivery-v0":
-        raise ValueError(f"--env {args.env}: training tasks come from the Robot Delivery "
-                         f"generator; the only id is planexec/Delivery-v0")
-    if args.algo != "maskable-ppo":
-        raise ValueError(f"--algo {args.algo}: the only algorithm is maskable-ppo")
-    config = TrainConfig(out=args.out, timesteps=args.timesteps, seed=args.seed,
-                         n_envs=args.n_envs, multi_agent=args.multi_agent,
+    return train_command(env=args.env, algo=args.algo, out=args.out, timesteps=args.timesteps,
+                         seed=args.seed, n_envs=args.n_envs, multi_agent=args.multi_agent,
                          pool_size=args.pool_size, eval_freq=args.eval_freq,
-                         reward={} if args.reward_time is None else {"time": args.reward_time},
-                         progress=not args.no_progress, policy=args.policy,
-                         bc_episodes=args.bc_episodes)
-    train(config)
-    print(f"planexec train: model and config in {args.out}; evaluate with "
-          f"planexec eval --policies ro,rp,learned:{args.out}")
-    return 0
+                         reward_time=args.reward_time, policy=args.policy,
+                         bc_episodes=args.bc_episodes, progress=not args.no_progress)
 
 
 def _table(args) -> int:
-    from pathlib import Path
+    from training.tables import table_command
 
-    from training.results import ResultsStore
-    from training.tables import terminal, write_tables
-
-    path = Path(args.results)
-    results = path / "results.sqlite" if path.is_dir() else path
-    if not results.exists():
-        raise ValueError(f"{results}: no such results file")
-    with ResultsStore(results) as store:
-        hashes = store.config_hashes()
-        if not hashes:
-            raise ValueError(f"{results}: no episodes yet")
-        if args.config is None and len(hashes) > 1:
-            raise ValueError(f"{results} holds {len(hashes)} configurations "
-                             f"({', '.join(hashes)}); choose one with --config")
-        rows = store.rows(args.config or hashes[0])
-    out = Path(args.out) if args.out else results.parent
-    print(terminal(write_tables(rows, out)))
-    return 0
+    return table_command(args.results, config=args.config, out=args.out)
 
 
 def _situated(args) -> int:
-    from pathlib import Path
+    from training.situated import situated_command
 
-    from tqdm import tqdm
-
-    from training import situated
-
-    out = Path(args.out)
-    text = ""
-    if "1" in args.tables or "2" in args.tables:
-        cases = situated.fault_cases(out / "tasks", robots=args.robots,
-                                     instances=args.instances, seed=args.seed,
-                                     planner=args.planner, time_limit=args.time_limit)
-        rows = situated.run_sweep(cases, out / "fault_runs.jsonl", planner=args.planner,
-                                  time_limit=args.time_limit,
-                                  progress=lambda todo: tqdm(todo, desc="failure cases"))
-        for number, deadlines in ((1, False), (2, True)):
-            title = (f"Table {number}: GAT from the failure, "
-                     f"{'with' if deadlines else 'no'} deadlines")
-            text += f"### {title}\n\n" + situated.gat_table(rows, deadlines, args.robots)
-            text += "\n"
-        (out / "tables_1_2.md").write_text(text)
-    if "3" in args.tables:
-        cases = situated.battery_cases(out / "office", count=args.problems, seed=args.seed,
-                                       time_limit=args.time_limit)
-        rows = situated.run_battery_sweep(
-            cases, out / "battery_runs.jsonl", time_limit=args.time_limit,
-            progress=lambda todo: tqdm(todo, desc="battery cases"))
-        table = ("### Table 3: GAT from the battery drop, waiting (B), situated (R), "
-                 "bail-outs to the dock or to every station\n\n"
-                 + situated.bailout_table(rows))
-        (out / "table_3.md").write_text(table)
-        text += table
-    print(text)
-    return 0
+    return situated_command(out=args.out, tables=args.tables, robots=args.robots,
+                            instances=args.instances, problems=args.problems, seed=args.seed,
+                            planner=args.planner, time_limit=args.time_limit)
 
 
 def _macro_repair(args) -> int:
-    from pathlib import Path
+    from training.macro_experiments import macro_repair_command
 
-    from tqdm import tqdm
-
-    from training import macro_experiments as mx
-
-    out = Path(args.out)
-    unknown = [d for d in args.domains if d not in mx.DOMAINS]
-    if unknown:
-        raise ValueError(f"--domains: unknown domain(s) {', '.join(unknown)}; choose from "
-                         f"{','.join(sorted(mx.DOMAINS))}")
-    cases = []
-    for domain in args.domains:
-        cases += mx.repair_cases(out / "cases", instances=args.instances,
-                                 per_instance=args.cases, seed=args.seed, domain=domain)
-    rows = mx.run_cases(cases, out / "repair_runs.jsonl", time_limit=args.time_limit,
-                        progress=lambda todo: tqdm(todo, desc="repair runs"))
-    text = ("### Table 1: IPC scores\n\n" + mx.scores_table(rows)
-            + "\n### Figure 2: % of cases solved by cpu time (all domains)\n\n"
-            + mx.time_histogram(rows))
-    (out / "table_1.md").write_text(text)
-    mx.plot_histogram(rows, out / "figure_2.png")
-    print(text)
-    return 0
+    return macro_repair_command(out=args.out, domains=args.domains, instances=args.instances,
+                                cases=args.cases, seed=args.seed, time_limit=args.time_limit)
 
 
 def _repair_tree(args) -> int:
-    import json
-    from pathlib import Path
+    from training.tree_experiments import repair_tree_command
 
-    import baselines.repair_tree as rt
-    from training import tree_experiments as tx
-
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    if args.fit:
-        train = []
-        for domain in tx.DOMAINS:
-            train += tx.instances(domain, out / "train", seed=args.seed + 1, planner=args.planner)
-        model = tx.fit_model(train)
-        model.save(rt.user_model_file())
-        model.save(out / "model.json")
-        if args.ship:
-            model.save(rt.MODEL_FILE)
-        print(f"estimation model fitted on {model.samples} trees: {rt.user_model_file()}")
-    model = rt.default_model()
-    items = {d: tx.instances(d, out / "tasks", seed=args.seed, planner=args.planner)
-             for d in tx.DOMAINS}
-    text = f"Estimation model: {model.samples} trees, fitted on {model.machine}.\n\n"
-    if "2" in args.tables:
-        path = out / "table_2.jsonl"
-        rows = {r["name"]: r for r in tx.read_rows(path)}
-        with path.open("a") as f:
-            for domain in tx.DOMAINS:
-                for item in items[domain]:
-                    if item.name not in rows:
-                        rows[item.name] = tx.first_trees(item, model, args.latency)
-                        f.write(json.dumps(rows[item.name]) + "\n")
-                        f.flush()
-        text += "### Table 2: the first three repairing structures\n\n" + tx.table2(
-            [rows[i.name] for d in tx.DOMAINS for i in items[d]])
-    if "3" in args.tables:
-        mars = {i.name: i for i in items["mars"]}
-        cases = []
-        for item in mars.values():
-            window = tx.first_trees(item, model, args.latency, count=1)["trees"][0]["length"]
-            cases += tx.failure_cases(item, window, seed=args.seed)
-        rows = tx.run_failures(cases, mars, out / "failure_runs.jsonl",
+    return repair_tree_command(out=args.out, fit=args.fit, ship=args.ship, tables=args.tables,
+                               latency=args.latency, planner=args.planner, seed=args.seed,
                                time_limit=args.time_limit)
-        text += ("\n### Table 3: repairing failures in the first window (Mars)\n\n"
-                 + tx.table3(rows) + "\n### Table 4: summary\n\n" + tx.table4(rows))
-    (out / "tables.md").write_text(text)
-    print(text)
-    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -523,3 +523,49 @@ def _progress(total: int, enabled: bool):
 
     return tqdm(total=total, unit="episode", disable=not enabled, dynamic_ncols=True,
                 file=sys.stderr)
+
+
+# --- planexec eval --------------------------------------------------------------------------
+
+def eval_command(*, out: Union[str, Path] = "results/paper", suite: str = "paper",
+                 policies: Sequence[str] = ("ro", "rp"), runs: int = 3, seed: int = 0,
+                 tasks: Optional[Sequence[str]] = None, planner: str = "portfolio",
+                 initial_planner: str = "best", time_limit: float = 30.0,
+                 stochastic: str = "default", ro_max_seconds: Optional[float] = None,
+                 workers: int = 1, backend: str = "local", address: Optional[str] = None,
+                 progress: bool = True) -> int:
+    """``planexec eval``: the sweep into ``out/results.sqlite`` (resuming what is there),
+    then Table 4a of the sweep's rows for ``policies`` and ``runs``, printed and written to
+    ``out/table4a.{md,csv,png}``. Returns 1 if an episode raised, else 0; a bad setting
+    raises ValueError before any episode or file."""
+    from .tables import terminal, write_tables
+
+    options = {} if ro_max_seconds is None else {"ro": {"max_seconds": ro_max_seconds}}
+    config = EvalConfig(suite=suite, policies=tuple(policies), runs=runs, seed=seed,
+                        tasks=None if tasks is None else tuple(tasks), planner=planner,
+                        initial_planner=initial_planner, plan_time_limit=time_limit,
+                        stochastic=stochastic, policy_options=options)
+    check_workers(workers, backend)
+    check_config(config)  # before the sweep: policies, tasks, stochastic model
+    out = Path(out)
+    results = out / "results.sqlite"
+    print(f"planexec eval: {len(config.keys())} episodes ({len(config.entries())} tasks x "
+          f"{len(policies)} policies x {config.runs} runs), config {config.config_hash()}, "
+          f"results in {results}", file=sys.stderr)
+    summary = run_sweep(config, results, workers=workers, backend=backend, address=address,
+                        progress=progress)
+    print(f"planexec eval: {summary.ran} episodes run, {summary.already_done} already in the "
+          f"results file, {len(summary.errors)} raised, {summary.seconds:.0f} s",
+          file=sys.stderr)
+    with ResultsStore(results) as store:
+        rows = store.rows(summary.config_hash)
+    names = {e.name for e in config.entries()}
+    rows = [r for r in rows if r["policy"] in policies and r["run"] < config.runs and
+            r["task"] in names]
+    cells = write_tables(rows, out, policies)
+    print(terminal(cells))
+    limited = sum(1 for r in rows if r.get("clock_limited"))
+    print(f"clock-limited episodes: {limited} of {len(rows)} (a planner call or a decision met "
+          f"its wall-clock safety net: not guaranteed to reproduce)")
+    print(f"tables: {out / 'table4a.md'}, {out / 'table4a.csv'}, {out / 'table4a.png'}")
+    return 1 if summary.errors else 0

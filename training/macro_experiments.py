@@ -26,7 +26,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Sequence
+from typing import Dict, List, Sequence, Union
 
 import numpy as np
 
@@ -223,5 +223,34 @@ def plot_histogram(rows: List[dict], path: Path, systems: Sequence[str] = SYSTEM
     plt.close(fig)
 
 
-__all__ = ["RepairCase", "SYSTEMS", "ipc_scores", "read_rows", "repair_cases", "run_cases",
-           "run_repair", "scores_table", "time_histogram"]
+def macro_repair_command(*, out: Union[str, Path] = "results/macro_repair",
+                         domains: Sequence[str] = tuple(DOMAINS), instances: int = 10,
+                         cases: int = 3, seed: int = 0, time_limit: float = 30.0) -> int:
+    """``planexec macro-repair``: ``cases`` repair cases per instance of each of ``domains``,
+    every system on each (resuming the runs already in ``out``); Table 1 and Figure 2 written
+    to ``out/table_1.md`` and ``out/figure_2.png``, the table printed. ValueError for an
+    unknown domain, before any file."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    unknown = [d for d in domains if d not in DOMAINS]
+    if unknown:
+        raise ValueError(f"--domains: unknown domain(s) {', '.join(unknown)}; choose from "
+                         f"{','.join(sorted(DOMAINS))}")
+    todo: List[RepairCase] = []
+    for domain in domains:
+        todo += repair_cases(out / "cases", instances=instances, per_instance=cases, seed=seed,
+                             domain=domain)
+    rows = run_cases(todo, out / "repair_runs.jsonl", time_limit=time_limit,
+                     progress=lambda pending: tqdm(pending, desc="repair runs"))
+    text = ("### Table 1: IPC scores\n\n" + scores_table(rows)
+            + "\n### Figure 2: % of cases solved by cpu time (all domains)\n\n"
+            + time_histogram(rows))
+    (out / "table_1.md").write_text(text)
+    plot_histogram(rows, out / "figure_2.png")
+    print(text)
+    return 0
+
+
+__all__ = ["RepairCase", "SYSTEMS", "ipc_scores", "macro_repair_command", "read_rows",
+           "repair_cases", "run_cases", "run_repair", "scores_table", "time_histogram"]

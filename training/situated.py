@@ -26,7 +26,7 @@ import math
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -341,3 +341,37 @@ def bailout_table(rows: List[dict], methods: Sequence[str] = BAILOUT_METHODS,
     lines.append(f"| Avg. GAT ({len(both)} solved by {' & '.join(compare)}) | "
                  + " | ".join(avg) + " |")
     return "\n".join(lines) + "\n"
+
+
+def situated_command(*, out: Union[str, Path] = "results/situated",
+                     tables: Sequence[str] = ("1", "2", "3"), robots: Sequence[int] = (2, 3, 4),
+                     instances: int = 10, problems: int = 14, seed: int = 0,
+                     planner: str = "kairos", time_limit: float = 30.0) -> int:
+    """``planexec situated``: the sweeps of paper 001's ``tables`` (resuming the runs already
+    in ``out``), written to ``out/tables_1_2.md`` and ``out/table_3.md`` and printed."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    text = ""
+    if "1" in tables or "2" in tables:
+        cases = fault_cases(out / "tasks", robots=robots, instances=instances, seed=seed,
+                            planner=planner, time_limit=time_limit)
+        rows = run_sweep(cases, out / "fault_runs.jsonl", planner=planner,
+                         time_limit=time_limit,
+                         progress=lambda todo: tqdm(todo, desc="failure cases"))
+        for number, deadlines in ((1, False), (2, True)):
+            title = (f"Table {number}: GAT from the failure, "
+                     f"{'with' if deadlines else 'no'} deadlines")
+            text += f"### {title}\n\n" + gat_table(rows, deadlines, robots)
+            text += "\n"
+        (out / "tables_1_2.md").write_text(text)
+    if "3" in tables:
+        cases = battery_cases(out / "office", count=problems, seed=seed, time_limit=time_limit)
+        rows = run_battery_sweep(cases, out / "battery_runs.jsonl", time_limit=time_limit,
+                                 progress=lambda todo: tqdm(todo, desc="battery cases"))
+        table = ("### Table 3: GAT from the battery drop, waiting (B), situated (R), "
+                 "bail-outs to the dock or to every station\n\n" + bailout_table(rows))
+        (out / "table_3.md").write_text(table)
+        text += table
+    print(text)
+    return 0

@@ -14,7 +14,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 GROUPS: Tuple[Tuple[str, str, Optional[int]], ...] = (
     ("df2", "Deadline-free, 2 orders", 2),
@@ -263,3 +263,27 @@ def write_tables(rows: Sequence[dict], out_dir: Path,
     if cells:
         plot(cells, out_dir / "table4a.png")
     return cells
+
+
+def table_command(results: Union[str, Path], *, config: Optional[str] = None,
+                  out: Optional[Union[str, Path]] = None) -> int:
+    """``planexec table``: Table 4a again from ``results`` (a results.sqlite or the directory
+    holding it) for configuration ``config`` (needed when the file holds several), printed
+    and written to ``out`` (default: beside the results file). ValueError for a missing or
+    empty file."""
+    from .results import ResultsStore
+
+    path = Path(results)
+    results = path / "results.sqlite" if path.is_dir() else path
+    if not results.exists():
+        raise ValueError(f"{results}: no such results file")
+    with ResultsStore(results) as store:
+        hashes = store.config_hashes()
+        if not hashes:
+            raise ValueError(f"{results}: no episodes yet")
+        if config is None and len(hashes) > 1:
+            raise ValueError(f"{results} holds {len(hashes)} configurations "
+                             f"({', '.join(hashes)}); choose one with --config")
+        rows = store.rows(config or hashes[0])
+    print(terminal(write_tables(rows, Path(out) if out else results.parent)))
+    return 0

@@ -295,6 +295,28 @@ def train(config: TrainConfig, callbacks: Sequence = ()):
     return model
 
 
+def train_command(*, env: str = "planexec/Delivery-v0", algo: str = "maskable-ppo",
+                  out: str = "runs/maskable_ppo", timesteps: int = 50_000, seed: int = 0,
+                  n_envs: int = 1, multi_agent: bool = False, pool_size: int = 48,
+                  eval_freq: int = 10_000, reward_time: Optional[float] = None,
+                  policy: str = "mlp", bc_episodes: int = 0, progress: bool = True) -> int:
+    """``planexec train``: :func:`train` with these settings (``reward_time``: the reward per
+    simulated time unit, None for RewardConfig's), then where the model went. ValueError for
+    an env or algorithm other than the only ones there are."""
+    if env != "planexec/Delivery-v0":
+        raise ValueError(f"--env {env}: training tasks come from the Robot Delivery "
+                         f"generator; the only id is planexec/Delivery-v0")
+    if algo != "maskable-ppo":
+        raise ValueError(f"--algo {algo}: the only algorithm is maskable-ppo")
+    train(TrainConfig(out=out, timesteps=timesteps, seed=seed, n_envs=n_envs,
+                      multi_agent=multi_agent, pool_size=pool_size, eval_freq=eval_freq,
+                      reward={} if reward_time is None else {"time": reward_time},
+                      progress=progress, policy=policy, bc_episodes=bc_episodes))
+    print(f"planexec train: model and config in {out}; evaluate with "
+          f"planexec eval --policies ro,rp,learned:{out}")
+    return 0
+
+
 BC_SEED_BASE = 1_000_003  # demonstration env seeds: apart from the training envs' seeds
 
 

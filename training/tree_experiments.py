@@ -25,7 +25,7 @@ import statistics
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -330,6 +330,59 @@ def table4(rows: Sequence[dict], systems: Sequence[str] = SYSTEMS) -> str:
     return "\n".join(lines) + "\n"
 
 
+def repair_tree_command(*, out: Union[str, Path] = "results/repair_tree", fit: bool = False,
+                        ship: bool = False, tables: Sequence[str] = ("2", "3"),
+                        latency: float = 1.0, planner: str = "lama", seed: int = 0,
+                        time_limit: float = 30.0) -> int:
+    """``planexec repair-tree``: with ``fit``, first fits the estimation model on training
+    trees of this machine (saved as the user's model and in ``out``; with ``ship`` also over
+    the packaged one); then paper 003's ``tables`` (2: the first trees, 3: repairs, Tables
+    3-4; resuming the rows already in ``out``), written to ``out/tables.md`` and printed."""
+    import json
+
+    import baselines.repair_tree as rt
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if fit:
+        train = []
+        for domain in DOMAINS:
+            train += instances(domain, out / "train", seed=seed + 1, planner=planner)
+        model = fit_model(train)
+        model.save(rt.user_model_file())
+        model.save(out / "model.json")
+        if ship:
+            model.save(rt.MODEL_FILE)
+        print(f"estimation model fitted on {model.samples} trees: {rt.user_model_file()}")
+    model = rt.default_model()
+    items = {d: instances(d, out / "tasks", seed=seed, planner=planner) for d in DOMAINS}
+    text = f"Estimation model: {model.samples} trees, fitted on {model.machine}.\n\n"
+    if "2" in tables:
+        path = out / "table_2.jsonl"
+        rows = {r["name"]: r for r in read_rows(path)}
+        with path.open("a") as f:
+            for domain in DOMAINS:
+                for item in items[domain]:
+                    if item.name not in rows:
+                        rows[item.name] = first_trees(item, model, latency)
+                        f.write(json.dumps(rows[item.name]) + "\n")
+                        f.flush()
+        text += "### Table 2: the first three repairing structures\n\n" + table2(
+            [rows[i.name] for d in DOMAINS for i in items[d]])
+    if "3" in tables:
+        mars = {i.name: i for i in items["mars"]}
+        cases = []
+        for item in mars.values():
+            window = first_trees(item, model, latency, count=1)["trees"][0]["length"]
+            cases += failure_cases(item, window, seed=seed)
+        failures = run_failures(cases, mars, out / "failure_runs.jsonl", time_limit=time_limit)
+        text += ("\n### Table 3: repairing failures in the first window (Mars)\n\n"
+                 + table3(failures) + "\n### Table 4: summary\n\n" + table4(failures))
+    (out / "tables.md").write_text(text)
+    print(text)
+    return 0
+
+
 __all__ = ["DOMAINS", "FailureCase", "Instance", "SYSTEMS", "failure_cases", "first_trees",
-           "fit_model", "instances", "read_rows", "run_failure", "run_failures", "table2",
-           "table3", "table4", "training_samples"]
+           "fit_model", "instances", "read_rows", "repair_tree_command", "run_failure",
+           "run_failures", "table2", "table3", "table4", "training_samples"]
