@@ -26,8 +26,10 @@ run: $(STAMP)
 	$(VENV)/bin/planexec eval --suite paper --policies ro,rp,learned --runs $(RUNS) \
 		--workers $(WORKERS) --out results/paper
 
+# pytest-xdist: one worker per core (2 on the CI machine); a test file stays on one worker,
+# so its module fixtures are built once
 test: $(STAMP)
-	$(PY) -m pytest -q -p no:cacheprovider --durations=25
+	$(PY) -m pytest -q -p no:cacheprovider -n $(WORKERS) --dist loadfile --durations=25
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check planexec_env baselines policies training tests benchmarks

@@ -5,8 +5,12 @@ import pytest
 
 # One private, empty cache per test session, whatever the caller's environment says: tests
 # never read a developer's (or an earlier session's) cache, so a warm cache cannot hide what a
-# fresh clone meets, and they never write it.
-os.environ["PLANEXEC_CACHE_DIR"] = tempfile.mkdtemp(prefix="planexec-test-cache-")
+# fresh clone meets, and they never write it. pytest-xdist's workers (make test runs -n 2)
+# inherit the controller's environment and share its session cache.
+_SESSION = "PLANEXEC_TEST_SESSION_CACHE"
+if not (os.environ.get("PYTEST_XDIST_WORKER") and os.environ.get(_SESSION)):
+    os.environ[_SESSION] = tempfile.mkdtemp(prefix="planexec-test-cache-")
+os.environ["PLANEXEC_CACHE_DIR"] = os.environ[_SESSION]
 
 from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE  # noqa: E402
 

@@ -110,7 +110,8 @@ def test_non_finite_floats_round_trip(example_task):
 
 
 @pytest.mark.parametrize("value", [[1, 2], np.float64(1.0), np.array([object()]), {1, 2},
-                                   np.arange(3, dtype=np.int16)], ids=repr)
+                                   np.arange(3, dtype=np.int16)],
+                         ids=["list", "np.float64", "object array", "set", "int16 array"])
 def test_encoder_refuses_what_the_decoder_would_not_build(example_task, value):
     with pytest.raises(TypeError, match="cannot store"):
         store.encode_task(dataclasses.replace(example_task, metric=value))

@@ -241,7 +241,7 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
         from planexec_env.envs.parallel import DispatchParallelEnv
 
         penv = DispatchParallelEnv(tasks, **kwargs)
-        base = penv._env
+        base = penv.dispatch_env
         space = penv.observation_space(penv.possible_agents[0])["observation"]
     else:
         from planexec_env.envs import DispatchEnv

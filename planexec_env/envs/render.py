@@ -65,7 +65,7 @@ def render_rgb(env) -> np.ndarray:
             "tab:red" if machine else "tab:blue")
         ax_map.scatter([x], [y], marker="s" if machine else "o", s=90, c=colour)
         ax_map.annotate(place, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
-    for r in task.objects_of_type("robot"):
+    for r in task.objects_of_type(getattr(env, "owner_type", "robot")):
         for place, (x, y) in pos.items():
             i = task.prop_index.get(f"(robot_at {r} {place})")
             if i is not None and props >> i & 1:
