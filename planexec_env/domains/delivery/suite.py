@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import dataclass, field
-from typing import List, Optional
+from pathlib import Path
+from typing import List, Optional, Tuple
 
 from . import DOMAIN_FILE, SUITE_DIR
 
@@ -28,9 +30,14 @@ class SuiteEntry:
 
 
 def load_suite(name: str = "paper") -> List[SuiteEntry]:
-    """The entries of a suite, in manifest order."""
+    """The entries of a suite, in manifest order (the manifest is read once per process)."""
     if name != "paper":
         raise ValueError(f"unknown suite {name!r}; the shipped suite is 'paper'")
-    manifest = json.loads((SUITE_DIR / "manifest.json").read_text())
-    return [SuiteEntry(t["name"], str(SUITE_DIR / t["file"]), t["deadlines"], t["params"],
-                       t.get("deadline")) for t in manifest["tasks"]]
+    return list(_entries(str(SUITE_DIR / "manifest.json")))
+
+
+@functools.lru_cache(maxsize=4)
+def _entries(manifest_file: str) -> Tuple[SuiteEntry, ...]:
+    manifest = json.loads(Path(manifest_file).read_text())
+    return tuple(SuiteEntry(t["name"], str(SUITE_DIR / t["file"]), t["deadlines"], t["params"],
+                            t.get("deadline")) for t in manifest["tasks"])
