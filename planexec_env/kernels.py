@@ -14,6 +14,8 @@ Numeric condition operators are coded as in :data:`OPS`.
 
 from __future__ import annotations
 
+from typing import Tuple
+
 import numpy as np
 from numba import njit
 
@@ -21,7 +23,7 @@ from numba import njit
 OPS = {"<=": 0, "<": 1, ">=": 2, ">": 3, "==": 4}
 
 
-def csr(rows):
+def csr(rows) -> Tuple[np.ndarray, np.ndarray]:
     """Compressed rows ``(ptr, idx)`` of a list of index collections (row ``r`` is
     ``idx[ptr[r]:ptr[r + 1]]``, sorted), the kernels' format for adjacency lists."""
     ptr = np.zeros(len(rows) + 1, dtype=np.int64)

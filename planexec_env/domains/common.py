@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import List, Tuple
+from typing import List, Set, Tuple
 
 import numpy as np
 
@@ -16,14 +16,16 @@ def connected_edges(rng: np.random.Generator, n: int, extra: int) -> List[Tuple[
     """Undirected edges ``(i, j)``, ``i < j``, over ``n`` nodes: a random spanning tree (so
     the graph is connected), then up to ``extra`` more random edges; in drawing order."""
     edges: List[Tuple[int, int]] = []
-    seen = set()
+    seen: Set[Tuple[int, int]] = set()
     for k in range(1, n):
-        e = tuple(sorted((k, int(rng.integers(0, k)))))
+        i, j = sorted((k, int(rng.integers(0, k))))
+        e = (i, j)
         edges.append(e)
         seen.add(e)
     for _ in range(extra):
         a, b = rng.choice(n, size=2, replace=False)
-        e = tuple(sorted((int(a), int(b))))
+        i, j = sorted((int(a), int(b)))
+        e = (i, j)
         if e not in seen:
             edges.append(e)
             seen.add(e)

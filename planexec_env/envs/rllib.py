@@ -21,7 +21,7 @@ id (RLlib looks a registered name up before anything else, so the slash is fine 
 from __future__ import annotations
 
 import warnings
-from typing import Dict
+from typing import Dict, cast
 
 import numpy as np
 from gymnasium import spaces
@@ -50,7 +50,7 @@ class RLlibObservations(ParallelEnv):
     env: a :class:`~planexec_env.envs.parallel.DispatchParallelEnv`.
     """
 
-    def __init__(self, env):
+    def __init__(self, env) -> None:
         self.env = env
         self.metadata = dict(env.metadata)
         self.possible_agents = list(env.possible_agents)
@@ -76,7 +76,9 @@ class RLlibObservations(ParallelEnv):
 
     def _convert(self, agent: str, obs: dict) -> dict:
         inner = self.env.observation_space(agent)["observation"]
-        return {"observations": spaces.flatten(inner, obs["observation"]).astype(np.float32),
+        # flatten's stub returns the union over every kind of space; a Box or Dict's is an array
+        flat = cast(np.ndarray, spaces.flatten(inner, obs["observation"]))
+        return {"observations": flat.astype(np.float32),
                 "action_mask": np.asarray(obs["action_mask"], dtype=np.int8)}
 
     def reset(self, seed=None, options=None):

@@ -28,7 +28,7 @@ the plan start is ``[0, inf]`` (planners start actions at 0.000). The adaptable 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Set, Tuple, cast
 
 import numpy as np
 
@@ -82,7 +82,7 @@ def _node_conditions(action: GroundAction, snap: SnapAction, with_invariant: boo
         pos |= inv_pos
         neg |= inv_neg
         num += tuple(action.inv_num)
-    reads = set()
+    reads: Set[int] = set()
     for _, left, right in num:
         reads |= fluents_of(left) | fluents_of(right)
     for eff in snap.num_eff:
@@ -131,7 +131,7 @@ class PlanGraph:
     def node_name(self, n: int) -> str:
         if self.kinds[n] == PLAN_START:
             return "plan-start"
-        return self.snaps[n].name
+        return cast(SnapAction, self.snaps[n]).name  # only the plan start has no snap
 
     def constraints(self, after_start: bool = False) -> List[Tuple[int, int, float, float]]:
         """The edges as STN constraints ``(source, target, lb, ub)``; ``after_start`` adds
@@ -162,8 +162,8 @@ class PlanGraph:
 
     def find(self, name: str) -> int:
         """The node whose snap name is ``name``, e.g. ``(goto_waypoint r0 wp1 m0)@start``."""
-        for n in range(1, self.num_nodes):
-            if self.snaps[n].name == name:
+        for n in range(1, self.num_nodes):  # past the plan start, every node has its snap
+            if cast(SnapAction, self.snaps[n]).name == name:
                 return n
         raise KeyError(f"no node named {name}")
 
@@ -239,7 +239,8 @@ def build_plan_graph(task: Task, plan: TimeTriggeredPlan, epsilon: float = 0.001
                 times.append(t)
                 partner.append(other)
             conds.append(_node_conditions(action, action.start, True, True))
-            conds.append(_node_conditions(action, action.end, False, False))
+            # a durative action has its end snap
+            conds.append(_node_conditions(action, cast(SnapAction, action.end), False, False))
         else:
             snaps.append(action.start)
             kinds.append(INSTANT)
@@ -262,7 +263,7 @@ def _interference_view(graph: PlanGraph, n: int) -> NodeConditions:
     if kind not in (START, END):
         return graph.conditions[n]
     action = graph.task.actions[graph.actions[n]]
-    snap = graph.snaps[n]
+    snap = cast(SnapAction, graph.snaps[n])  # a start or end node has its snap
     return _node_conditions(action, snap, True, False)
 
 
@@ -290,8 +291,8 @@ def _edges(task: Task, graph: PlanGraph, eps: float, context: PlanContext) -> Li
     n_nodes = graph.num_nodes
     order = sorted(range(1, n_nodes), key=lambda n: (graph.times[n], n))
     init = context.init
-    tils_add = {}
-    tils_del = {}
+    tils_add: Dict[int, List[float]] = {}
+    tils_del: Dict[int, List[float]] = {}
     for time, prop, value in context.tils:
         (tils_add if value else tils_del).setdefault(prop, []).append(time)
 
@@ -340,7 +341,8 @@ def _edges(task: Task, graph: PlanGraph, eps: float, context: PlanContext) -> Li
                 add(supporter, v, eps, INF, CAUSAL)
 
     # interference edges, in plan order
-    views = [None] + [_interference_view(graph, n) for n in range(1, n_nodes)]
+    # node 0, the plan start, gets its own (empty) conditions: no edge reads them
+    views = [graph.conditions[0]] + [_interference_view(graph, n) for n in range(1, n_nodes)]
     for i, u in enumerate(order):
         for v in order[i + 1:]:
             if graph.actions[u] == graph.actions[v] and graph.steps[u] == graph.steps[v]:
@@ -380,7 +382,7 @@ def _edges(task: Task, graph: PlanGraph, eps: float, context: PlanContext) -> Li
 
 
 def _condition_fluents(c: NodeConditions) -> frozenset:
-    out = set()
+    out: Set[int] = set()
     for _, left, right in c.num:
         out |= fluents_of(left) | fluents_of(right)
     return frozenset(out)

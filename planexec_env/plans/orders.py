@@ -49,7 +49,7 @@ import heapq
 import itertools
 import math
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple, cast
 
 import numpy as np
 from numba import njit
@@ -79,10 +79,12 @@ class OrderProblem:
     delete: List[int]
     goal_pos: int
     goal_neg: int
-    num_pre: List[Tuple] = None
-    snaps: List = None
+    # num_pre and weights: None is a default that __post_init__ replaces (no numeric
+    # conditions, no constraints), so after construction they are never None
+    num_pre: List[Tuple] = cast(List[Tuple], None)
+    snaps: Optional[List[Any]] = None
     goal_num: Tuple = ()
-    weights: np.ndarray = None
+    weights: np.ndarray = cast(np.ndarray, None)
     times: Optional[np.ndarray] = None  # planned times: the tie-break follows the schedule
     pred: List[int] = field(init=False)
     tie_rank: List[int] = field(init=False)
@@ -99,7 +101,7 @@ class OrderProblem:
     #: (:meth:`OrderSearch.landmarks`), for the next decisions
     landmark_cache: Dict[tuple, object] = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         self.landmark_cache = {}
         n = len(self.kinds)
         if self.num_pre is None:
@@ -124,12 +126,12 @@ class OrderProblem:
             for b in np.flatnonzero(d[a] < 0):
                 if b != 0:
                     self.pred[a] |= 1 << int(b)
-        self.prop_watchers: Dict[int, int] = {}
+        self.prop_watchers = {}
         for a in range(1, n):
             for i in _bits_of(self.pos[a] | self.neg[a]):
                 self.prop_watchers[i] = self.prop_watchers.get(i, 0) | (1 << a)
-        self.fluent_watchers: Dict[int, int] = {}
-        self.writes: List[Tuple[int, ...]] = [()] * n
+        self.fluent_watchers = {}
+        self.writes = [()] * n
         from ..task.expressions import fluents_of
         for a in range(1, n):
             for cmp, left, right in self.num_pre[a]:
@@ -299,20 +301,23 @@ class OrderSearch:
         self.add_list = [idx.tolist() for idx in problem.add_idx]
         self.del_list = [idx.tolist() for idx in problem.del_idx]
         self.is_end = [k == END for k in problem.kinds]
-        self._relevant = None  # the relaxation's tables, built on first use
+        self._relevant: Optional[List[int]] = None  # the relaxation's tables, built on first use
         self._landmarks: Optional[int] = None  # landmark propositions, found on first use
         self._unproved = 0  # uncertain propositions with conditions that are not landmarks
-        self._users_by_sign = None
+        self._users_by_sign: Optional[Tuple[Dict[int, int], Dict[int, int]]] = None
         self._adders_of: Optional[List[int]] = None  # per proposition, its adders' bitset
         self._deleters_of: Optional[List[int]] = None
-        self._lb_array = self._ub_array = None  # lb and ub as arrays, for the lookahead
+        # lb and ub as arrays, for the lookahead
+        self._lb_array: Optional[np.ndarray] = None
+        self._ub_array: Optional[np.ndarray] = None
         self._before: List[Tuple[int, int]] = []  # (adder, needer) pairs of _needed
 
     # --- admissible bound for best_order --------------------------------------------------
 
-    def _relaxed_setup(self) -> None:
+    def _relaxed_setup(self) -> List[int]:
         """Literal ids for the relaxation: condition literals ``2p`` (p) and ``2p+1`` (not p)
-        read beliefs; goal literals ``G + 2p``/``G + 2p + 1`` read P (the goal test)."""
+        read beliefs; goal literals ``G + 2p``/``G + 2p + 1`` read P (the goal test).
+        Returns the propositions the nodes' conditions read (``_relevant``)."""
         p = self.p
         n_props = len(self.state.rho)
         self._goal_base = 2 * n_props
@@ -342,7 +347,7 @@ class OrderSearch:
         relevant = 0
         for a in range(1, p.num_nodes):
             relevant |= p.pos[a] | p.neg[a]
-        self._relevant = _bits_of(relevant)
+        self._relevant = relevant_props = _bits_of(relevant)
         self._users: Dict[int, List[int]] = {}
         self._achievers: Dict[int, List[int]] = {}
         for a in range(1, p.num_nodes):
@@ -350,6 +355,7 @@ class OrderSearch:
                 self._users.setdefault(lit, []).append(a)
             for lit in self._eff_lits[a]:
                 self._achievers.setdefault(lit, []).append(a)
+        return relevant_props
 
     def relaxed_bound(self, node: _Node) -> float:
         """An upper bound on the probability any completion of ``node`` can still multiply in
@@ -506,12 +512,13 @@ class OrderSearch:
         goal literals hold only in P or by effects. The bound is LM-cut of that relaxed task
         (Helmert & Domshlak 2009), admissible for the additive costs ``-log q``.
         """
-        if self._relevant is None:
-            self._relaxed_setup()
+        relevant = self._relevant
+        if relevant is None:
+            relevant = self._relaxed_setup()
         one, zero = node.one, node.zero
         init: List[int] = []
         assume: Dict[int, float] = {}
-        for i in self._relevant:
+        for i in relevant:
             if one >> i & 1:
                 init.append(2 * i)
             elif zero >> i & 1:
@@ -887,7 +894,7 @@ class OrderSearch:
         slot[a] = k
         seq = node.seq + (a,)
         work = [a]
-        raised = {}
+        raised: Dict[int, int] = {}
         while work:
             x = work.pop()
             t_x = times[slot[x]]
@@ -1037,7 +1044,8 @@ class _TaskEncoding:
         self.nodes = np.array(nodes, dtype=np.int64)
         pred = np.array([_bool_bits(p.pred[a], n) for a in range(n)]).reshape(n, n)
         actions = _Actions(p, self.nodes, pred[self.nodes], _LiteralRows(blocks, p, nodes))
-        pre, adds, dels = actions.conditions(blocks, skip), *actions.effects(blocks, skip)
+        pre = actions.conditions(blocks, skip)
+        adds, dels = actions.effects(blocks, skip)
         self.pre_csr = _csr_of_pairs(pre, len(nodes))
         self.add_csr = _csr_of_pairs(adds, len(nodes))
         self.del_csr = _csr_of_pairs(dels, len(nodes))
@@ -1092,6 +1100,10 @@ class _TaskEncoding:
                             gate_add, *self.del_csr, complement)
 
 
+#: (action rows, literal ids): one block of the encoding's conditions or effects
+_Pairs = Tuple[np.ndarray, np.ndarray]
+
+
 class _Actions:
     """The conditions and effects of the encoding's actions (the plan's nodes ``rows``) as
     lists of (action index, fact id) arrays, for :func:`_csr_of_pairs`. ``before[k, b]``:
@@ -1107,7 +1119,7 @@ class _Actions:
         self.all = index
         self.ends, self.starts = index[self.is_end[rows]], index[self.is_start[rows]]
 
-    def conditions(self, blocks: "_FactBlocks", skip: bool):
+    def conditions(self, blocks: "_FactBlocks", skip: bool) -> List[_Pairs]:
         """Condition literals; an end node its action executing; itself available; every end
         node before it not executing; without skipping every node before it done."""
         lit, rows, ends = self.lit, self.rows, self.ends
@@ -1118,7 +1130,7 @@ class _Actions:
             pre.append(_pairs_of(self.before, blocks.done))
         return pre
 
-    def effects(self, blocks: "_FactBlocks", skip: bool):
+    def effects(self, blocks: "_FactBlocks", skip: bool) -> Tuple[List[_Pairs], List[_Pairs]]:
         """(adds, deletes): literals (delete before add); a start makes its action executing,
         an end not; a node is no longer available, nor with skipping are the nodes ordered
         before it; without skipping it is done."""
@@ -1240,7 +1252,7 @@ class _NodeBits:
     ``second`` bitset has ``prop``."""
 
     def __init__(self, first: List[int], second: List[int], nodes: List[int]):
-        self._rows = {}
+        self._rows: Dict[int, List[int]] = {}
         for k, a in enumerate(nodes):
             for i in _bits_of(first[a] | second[a]):
                 self._rows.setdefault(i, []).append(k)
@@ -1605,8 +1617,11 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
     ranks = problem.tie_rank if tie_rank is None else tie_rank
     root = search.root()
     count = itertools.count()  # unique third field: entries never compare nodes
-    heap = [(-bound(root), (), next(count), root, -1, 1.0, root)]
-    # entries: (-f, tie key of F, counter, parent, last node, its q, evaluated node or None)
+    # entries: (-f, tie key of F, counter, parent, last node, its q, evaluated node or None);
+    # parent and node are a _Node or None depending on the entry's kind, which a tuple type
+    # cannot tie to the other fields: Any
+    heap: List[Tuple[float, Tuple[int, ...], int, Any, int, float, Any]] = [
+        (-bound(root), (), next(count), root, -1, 1.0, root)]
     expanded = 0
     while heap:
         neg_f, seq, _, parent, a, q, node = heapq.heappop(heap)

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Set
+from typing import Any, Dict, List, Optional, Set, Tuple, cast
 
 import numpy as np
 
@@ -38,7 +38,7 @@ from ..plans.graph import END, INSTANT, START, PlanContext, PlanGraph, build_pla
 from ..plans.orders import OrderProblem, OrderState
 from ..plans.stn import STN, fix_pair
 from ..task.expressions import holds
-from ..task.model import Task
+from ..task.model import GroundAction, SnapAction, Task
 from .belief import Belief
 from .ground import GroundModel
 from .repair import RepairRequest, RepairResult
@@ -91,10 +91,11 @@ class Executor:
         self.metrics = Metrics()
         #: the most plan graph nodes the caller can hold (its layout); None: no bound
         self.max_nodes: Optional[int] = None
-        self.world: Optional[World] = None
+        # None until reset() creates it; every other method runs after reset()
+        self.world: World = cast(World, None)
         self._footprints: Dict[tuple, Footprint] = {}
         self._version = 0
-        self._cache: Dict[str, object] = {}
+        self._cache: Dict[Tuple[str, int], Any] = {}
 
     # --- episode --------------------------------------------------------------------------
 
@@ -191,7 +192,7 @@ class Executor:
         self._vectors_version = -1
         self._blocks_version = -1
         self._mutex_rows: Dict[tuple, np.ndarray] = {}  # happening key -> mutex start nodes
-        self._mask_key = None
+        self._mask_key: Optional[Tuple[int, bool]] = None
         self._next_decision_version = -1
         self._nodes_of_action: Dict[int, List[int]] = {}
         for i in range(1, n):
@@ -225,10 +226,14 @@ class Executor:
             for c in problem.num_pre[i]:
                 op, left, right = c
                 if left[0] == "f" and right[0] == "c":
-                    nodes.append(i), fluents.append(left[1]), consts.append(right[1])
+                    nodes.append(i)
+                    fluents.append(left[1])
+                    consts.append(right[1])
                     ops.append(op)
                 elif left[0] == "c" and right[0] == "f":
-                    nodes.append(i), fluents.append(right[1]), consts.append(left[1])
+                    nodes.append(i)
+                    fluents.append(right[1])
+                    consts.append(left[1])
                     ops.append(_FLIPPED[op])
                 else:
                     general.append((i, c))
@@ -469,7 +474,7 @@ class Executor:
         plan is installed with the dynamic initial state (``context``) it was planned from.
         """
         cause = next((t for t in CAUSE_ORDER if t in self._fresh_triggers), "no_trigger")
-        events = []
+        events: List[WorldEvent] = []
         if getattr(self.repairer, "needs_idle", True):
             while self.world.running:
                 events += self.world.step()
@@ -512,8 +517,10 @@ class Executor:
         earlier plan started (the situated plan waits for them; not a trigger)."""
         coming = 0
         for a in self.world.running:
-            if a in self._inherited and self.task.actions[a].end is not None:
-                coming |= self.task.actions[a].end.add_bits
+            if a in self._inherited:
+                end = self.task.actions[a].end
+                if end is not None:
+                    coming |= end.add_bits
         believed = self.belief.believed_props()
         out = np.zeros(self.graph.num_nodes, dtype=bool)
         if coming:
@@ -527,7 +534,7 @@ class Executor:
         ground truth and are observed; ``tils`` ``(time, prop, value)`` become known future
         events (the machine will be fixed at a known time); ``values`` ``(fluent, value)``
         set numeric fluents (a battery drop). Raises the triggers they cause."""
-        events = []
+        events: List[WorldEvent] = []
         for fluent, value in values:
             events += self.world.set_value(fluent, value)
         for prop, value in facts:
@@ -584,11 +591,13 @@ class Executor:
                 self._recent.append((ev.time, (ev.kind, ev.action)))
             elif ev.kind == "til":
                 self._recent.append((ev.time, ("til", ev.prop)))
-            action = self.task.actions[ev.action] if ev.action >= 0 else None
+            # only the events of an action (start, end, failure: ev.action >= 0) read it
+            action = cast(GroundAction, self.task.actions[ev.action] if ev.action >= 0 else None)
             if ev.kind == "start":
                 touched |= action.start.add_bits | action.start.delete_bits
             elif ev.kind == "end":
-                touched |= action.end.add_bits | action.end.delete_bits
+                end_snap = cast(SnapAction, action.end)  # only durative actions have end events
+                touched |= end_snap.add_bits | end_snap.delete_bits
                 touched |= self._redirected.pop(ev.action, 0)
                 start = self._active.pop(ev.action, None)
                 if start is not None:  # an action of the current plan

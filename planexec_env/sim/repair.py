@@ -10,7 +10,7 @@ from __future__ import annotations
 import hashlib
 import time
 from dataclasses import dataclass, field, replace
-from typing import List, Optional, Protocol, Sequence, Tuple, Union
+from typing import List, Optional, Protocol, Sequence, Tuple, Union, cast
 
 import numpy as np
 
@@ -128,8 +128,9 @@ class PlannerRepairer:
                 domain_text, problem_text, self.time_limit, self.epsilon, **extra),
                 domain_text, problem_text)
             self.cache.put(key, result)
-        if result.solved and max_steps is not None and len(result.plan.steps) > max_steps:
-            return RepairResult(None, f"the planner's plan has {len(result.plan.steps)} steps, "
+        plan = cast(TimeTriggeredPlan, result.plan)  # read only when solved: then not None
+        if result.solved and max_steps is not None and len(plan.steps) > max_steps:
+            return RepairResult(None, f"the planner's plan has {len(plan.steps)} steps, "
                                       f"more than the {max_steps} the env's layout holds",
                                 result.time, result)
         return result if result.solved else self.failure(result)
@@ -141,7 +142,8 @@ class PlannerRepairer:
         if result.solved and self.validate_plans:
             from ..planning.validate import validate_texts
 
-            check = validate_texts(domain_text, problem_text, result.plan)
+            # a solved result has its plan
+            check = validate_texts(domain_text, problem_text, cast(TimeTriggeredPlan, result.plan))
             if not check:
                 return replace(result, status=PlanStatus.CRASH, plan=None,
                                reason=f"the planner's plan is invalid: {check.reason}")
@@ -172,7 +174,8 @@ class PlannerRepairer:
         result = self.solve_raw(task, domain_text, problem_text, max_steps)
         if isinstance(result, RepairResult):
             return result
-        return self.map_plan(task, result, result.plan)
+        # solve_raw returns a PlannerResult only when it is solved: its plan is not None
+        return self.map_plan(task, result, cast(TimeTriggeredPlan, result.plan))
 
 
 class ReplanRepairer(PlannerRepairer):
@@ -269,10 +272,11 @@ class ReplanRepairer(PlannerRepairer):
         plan = retime(request.task, actions, self.epsilon, values=request.values)
         result = self.map_plan(request.task, PlannerResult(
             PlanStatus.SOLVED, plan, source, reason=reason, clock_limited=False), plan)
-        if not result.ok or not check_texts(request.task.domain_pddl, text, result.plan,
-                                            self.epsilon):
+        if result.plan is None or not check_texts(request.task.domain_pddl, text, result.plan,
+                                                  self.epsilon):
             return None
         elapsed = time.perf_counter() - began
         result.compute_time = elapsed
-        result.planner_result = replace(result.planner_result, time=elapsed)
+        # map_plan's results always carry the planner result they came from
+        result.planner_result = replace(cast(PlannerResult, result.planner_result), time=elapsed)
         return result

@@ -26,7 +26,7 @@ original domain.
 
 from __future__ import annotations
 
-from typing import Dict, Iterable, List, Optional, Tuple
+from typing import Dict, Iterable, List, Optional, Tuple, cast
 
 from ..plans.time_triggered import PlanStep, TimeTriggeredPlan, round_time
 from ..planning.validate import Validation, validate
@@ -57,7 +57,8 @@ def executed_intervals(task: Task, events: Iterable[WorldEvent]) -> List[Interva
             out.append((ev.action, ev.time, None))
         elif ev.kind == "end" and ev.action in running:
             slot = running.pop(ev.action)
-            out[slot] = (ev.action, out[slot][1], ev.time)
+            started = cast(Interval, out[slot])  # a running action's slot holds its start
+            out[slot] = (ev.action, started[1], ev.time)
         elif ev.kind == "failure":
             _drop_failed(out, ev, durative, running, last_instant)
     for slot in running.values():  # still executing: no end to report

@@ -14,9 +14,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from typing import cast
 
 import numpy as np
 
+from ...plans.time_triggered import TimeTriggeredPlan
 from . import DOMAIN_FILE, SUITE_DIR
 from .generator import generate
 
@@ -58,7 +60,7 @@ def main(argv=None) -> None:
         result = planner.solve_pddl(task.domain_pddl, task.problem_pddl, args.budget)
         if not result.solved:
             raise SystemExit(f"{problem.name}: no plan within {args.budget} s ({result.reason})")
-        best = result.plan.makespan
+        best = cast(TimeTriggeredPlan, result.plan).makespan  # solved: it has its plan
         deadline = math.ceil(DEADLINE_FACTOR * best * 1000) / 1000
         timed = problem.with_deadlines({w: deadline for w in problem.destinations},
                                        name=f"delivery_deadline_{k:02d}")

@@ -29,8 +29,9 @@ class SuiteEntry:
         return load_task(DOMAIN_FILE, self.problem_file)
 
 
-def load_suite(name: str = "paper") -> List[SuiteEntry]:
-    """The entries of a suite, in manifest order (the manifest is read once per process)."""
+def load_suite(name: Optional[str] = "paper") -> List[SuiteEntry]:
+    """The entries of a suite, in manifest order (the manifest is read once per process); an
+    unknown name (None included) is a ValueError."""
     if name != "paper":
         raise ValueError(f"unknown suite {name!r}; the shipped suite is 'paper'")
     return list(_entries(str(SUITE_DIR / "manifest.json")))

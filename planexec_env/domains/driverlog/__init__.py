@@ -57,10 +57,10 @@ class DriverLogProblem:
             lines.append(f"    (at {d} {at})")
         for p, at in self.packages.items():
             lines.append(f"    (at {p} {at})")
-        for (a, b), t in sorted(self.links.items()):
-            lines.append(f"    (link {a} {b}) (= (time-to-drive {a} {b}) {t})")
-        for (a, b), t in sorted(self.walks.items()):
-            lines.append(f"    (path {a} {b}) (= (time-to-walk {a} {b}) {t})")
+        for (a, b), drive in sorted(self.links.items()):
+            lines.append(f"    (link {a} {b}) (= (time-to-drive {a} {b}) {drive})")
+        for (a, b), walk in sorted(self.walks.items()):
+            lines.append(f"    (path {a} {b}) (= (time-to-walk {a} {b}) {walk})")
         for s in self.stations:
             lines.append(f"    (fuel-station {s})")
         lines.append("    (= (driven) 0) (= (walked) 0) (= (fuel-used) 0))")

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Set, Tuple
 
 import numpy as np
 
@@ -88,8 +88,10 @@ def generate(seed: int, rovers: int = 2, waypoints: int = 6, objectives: int = 2
         raise ValueError("need a rover, two waypoints, an objective and a goal")
     rng = np.random.default_rng([seed, rovers, waypoints, objectives, goals])
     wps = tuple(f"waypoint{k}" for k in range(waypoints))
-    edges = {tuple(sorted((wps[i], wps[j])))
-             for i, j in connected_edges(rng, waypoints, waypoints // 2)}
+    edges: Set[Tuple[str, str]] = set()
+    for i, j in connected_edges(rng, waypoints, waypoints // 2):
+        a, b = sorted((wps[i], wps[j]))
+        edges.add((a, b))
     sunny = tuple(sorted(rng.choice(wps, size=max(1, waypoints // 3), replace=False).tolist()))
     soil = tuple(sorted(rng.choice(wps, size=max(1, waypoints // 2), replace=False).tolist()))
     rock = tuple(sorted(rng.choice(wps, size=max(1, waypoints // 2), replace=False).tolist()))
