@@ -12,7 +12,7 @@ action), and so that a plan maps back to ground actions by name alone:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, List, Sequence, Tuple
+from typing import Dict, List, Sequence, Tuple, cast
 
 from . import sexpr
 from .expressions import to_pddl
@@ -57,7 +57,8 @@ def _action(name: str, macro: MacroAction, task: Task) -> str:
 
 def classical_domain(task: Task, macros: Sequence[MacroAction] = ()) -> ClassicalDomain:
     """Every ground action of ``task`` (sequential view) and every macro, parameterless."""
-    original = sexpr.parse(task.domain_pddl, task.source[0] or "domain")
+    # a compiled task's domain text is a (define ...) list, never a bare atom
+    original = cast(List[sexpr.SExpr], sexpr.parse(task.domain_pddl, task.source[0] or "domain"))
     predicates = sexpr.to_text(sexpr.section(original, ":predicates"))
     try:
         functions = sexpr.to_text(sexpr.section(original, ":functions"))

@@ -16,8 +16,12 @@ from __future__ import annotations
 import math
 from typing import Sequence, Tuple, Union
 
+import numpy as np
+
 Expr = Tuple
 Comparison = Tuple[str, Expr, Expr]
+#: fluent values by fluent index: a float64 array on the hot paths, any float sequence else
+Values = Union[Sequence[float], np.ndarray]
 
 
 def const(value: float) -> Expr:
@@ -40,7 +44,7 @@ def fluents_of(expr: Expr) -> frozenset:
     return fluents_of(expr[1]) | fluents_of(expr[2])
 
 
-def evaluate(expr: Expr, values: Sequence[float]) -> float:
+def evaluate(expr: Expr, values: Values) -> float:
     """The value of ``expr`` given the fluent values (NaN when a fluent is undefined)."""
     tag = expr[0]
     if tag == "c":
@@ -71,7 +75,7 @@ _COMPARE = {
 }
 
 
-def holds(condition: Comparison, values: Sequence[float]) -> bool:
+def holds(condition: Comparison, values: Values) -> bool:
     cmp, left, right = condition
     return bool(_COMPARE[cmp](evaluate(left, values), evaluate(right, values)))
 
@@ -100,8 +104,8 @@ def simplify(expr: Expr) -> Expr:
     return (tag, left, right)
 
 
-def to_pddl(expr: Union[Expr, Comparison], fluent_names: Sequence[str]) -> str:
-    """The expression in PDDL prefix syntax (fluent names as ``(f a b)``)."""
+def to_pddl(expr: Expr, fluent_names: Sequence[str]) -> str:
+    """The expression (or a Comparison) in PDDL prefix syntax (fluent names as ``(f a b)``)."""
     tag = expr[0]
     if tag == "c":
         value = expr[1]

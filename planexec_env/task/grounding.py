@@ -201,6 +201,8 @@ def _bindings(problem, action) -> Iterable[Dict[str, str]]:
 class _Partial:
     """A ground action under construction, with atoms still as names."""
 
+    duration: Tuple[Expr, Expr]  # (lower, upper), set once the schema's duration is ground
+
     def __init__(self):
         self.pre = {"start": [], "end": [], "inv": []}
         self.eff = {"start": [], "end": []}
@@ -238,8 +240,8 @@ def compile_problem(problem, *, domain_file: str = "", problem_file: str = "",
 
     metric = _metric(g, problem)
     til_raw = []
-    for timing, effects in problem.timed_effects.items():
-        for eff in effects:
+    for timing, timed in problem.timed_effects.items():
+        for eff in timed:
             kind, payload = g.effect(eff, {})
             if kind == "num":
                 raise PDDLUnsupportedError(f"timed initial fluent {eff} (only timed initial "
@@ -282,7 +284,7 @@ def compile_problem(problem, *, domain_file: str = "", problem_file: str = "",
         add, dele, neff = effects(eff)
         return SnapAction(name, index, kind, pos, neg, add, dele, num, neff)
 
-    actions = []
+    actions: List[GroundAction] = []
     for schema, args, durative, part in partials:
         index = len(actions)
         name = atom_name(schema, args)

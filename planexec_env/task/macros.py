@@ -28,11 +28,11 @@ compositions read as the paper prints them; non-linear ones are kept as trees.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, Optional, Sequence, Tuple
+from typing import Dict, Optional, Sequence, Set, Tuple
 
 import numpy as np
 
-from .expressions import Comparison, Expr, fluents_of, holds, simplify, substitute
+from .expressions import Comparison, Expr, Values, fluents_of, holds, simplify, substitute
 from .model import NumericEffect, Task, bits_of
 
 CONST = -1   # the key of the constant term in a linear form
@@ -86,6 +86,7 @@ def from_linear(form: Dict[int, float]) -> Expr:
             expr = term if v > 0 else ("neg", term)
         else:
             expr = ("+" if v > 0 else "-", expr, term)
+    assert expr is not None  # the constant when there are no terms
     return expr
 
 
@@ -111,7 +112,7 @@ class MacroAction:
     delete: int
     num_eff: Tuple[NumericEffect, ...]
 
-    def applicable(self, props: int, values: Sequence[float]) -> bool:
+    def applicable(self, props: int, values: Values) -> bool:
         return (props & self.pre_pos) == self.pre_pos and not props & self.pre_neg \
             and all(holds(c, values) for c in self.num_pre)
 
@@ -134,7 +135,7 @@ class MacroAction:
         return out
 
     def fluents_read(self) -> frozenset:
-        read = set()
+        read: Set[int] = set()
         for _, left, right in self.num_pre:
             read |= fluents_of(left) | fluents_of(right)
         for eff in self.num_eff:
@@ -217,9 +218,10 @@ def build_macro(task: Task, steps: Sequence[int]) -> Optional[MacroAction]:
         raise ValueError("a macro needs at least one action")
     macro = as_macro(task, steps[0])
     for a in steps[1:]:
-        macro = compose(macro, as_macro(task, a))
-        if macro is None:
+        composed = compose(macro, as_macro(task, a))
+        if composed is None:
             return None
+        macro = composed
     return macro
 
 

@@ -9,11 +9,11 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Dict, List, Optional, Sequence, Set, Tuple
 
 import numpy as np
 
-from .expressions import Comparison, Expr, holds
+from .expressions import Comparison, Expr, Values, holds
 
 INDEX_DTYPE = np.int32
 
@@ -59,7 +59,7 @@ class NumericEffect:
     kind: str
     expr: Expr
 
-    def apply(self, old: float, values: Sequence[float]) -> float:
+    def apply(self, old: float, values: Values) -> float:
         from .expressions import evaluate
 
         amount = evaluate(self.expr, values)
@@ -98,7 +98,7 @@ class SnapAction:
         for name in ("pre_pos", "pre_neg", "add", "delete"):
             object.__setattr__(self, f"{name}_bits", bitset(getattr(self, name)))
 
-    def applicable(self, props: int, values: Sequence[float]) -> bool:
+    def applicable(self, props: int, values: Values) -> bool:
         """Whether the conditions hold in a state given as a proposition bitset and values."""
         return (props & self.pre_pos_bits) == self.pre_pos_bits \
             and not (props & self.pre_neg_bits) and all(holds(c, values) for c in self.num_pre)
@@ -119,7 +119,7 @@ class SnapAction:
     def fluents_read(self) -> frozenset:
         from .expressions import fluents_of
 
-        read = set()
+        read: Set[int] = set()
         for cmp, left, right in self.num_pre:
             read |= fluents_of(left) | fluents_of(right)
         for eff in self.num_eff:
@@ -156,12 +156,13 @@ class GroundAction:
         """The action as PDDL writes it: ``(schema arg1 arg2)``."""
         return "(" + " ".join((self.schema,) + self.args) + ")"
 
-    def duration_bounds(self, values: Sequence[float]) -> Tuple[float, float]:
+    def duration_bounds(self, values: Values) -> Tuple[float, float]:
         """The duration interval in a state (the static interval when there is one)."""
         if self.duration is not None:
             return self.duration
         from .expressions import evaluate
 
+        assert self.duration_exprs is not None  # set whenever duration is None
         lo, hi = self.duration_exprs
         return evaluate(lo, values), evaluate(hi, values)
 
@@ -223,13 +224,20 @@ class Task:
     static_facts: Tuple[str, ...] = ()
     source: Tuple[str, str] = ("", "")
     content_hash: str = field(init=False)
+    if TYPE_CHECKING:  # set by _build_indices, not dataclass fields (declared for mypy only)
+        prop_index: Dict[str, int] = field(init=False)
+        fluent_index: Dict[str, int] = field(init=False)
+        action_index: Dict[Tuple[str, Tuple[str, ...]], int] = field(init=False)
+        snap_actions: Tuple[SnapAction, ...] = field(init=False)
+        goal_pos_bits: int = field(init=False)
+        goal_neg_bits: int = field(init=False)
 
     def __post_init__(self):
         object.__setattr__(self, "content_hash", hashlib.sha256(
             json.dumps(self._canonical(), sort_keys=True).encode()).hexdigest())
         self._build_indices()
 
-    def _build_indices(self):
+    def _build_indices(self) -> None:
         object.__setattr__(self, "prop_index", {p: i for i, p in enumerate(self.propositions)})
         object.__setattr__(self, "fluent_index", {f: i for i, f in enumerate(self.fluents)})
         object.__setattr__(self, "action_index",
@@ -296,7 +304,7 @@ class Task:
     def init_bits(self) -> int:
         return bitset(np.flatnonzero(self.init_props))
 
-    def goal_reached(self, props: int, values: Sequence[float]) -> bool:
+    def goal_reached(self, props: int, values: Values) -> bool:
         return (props & self.goal_pos_bits) == self.goal_pos_bits \
             and not (props & self.goal_neg_bits) and all(holds(c, values) for c in self.goal_num)
 

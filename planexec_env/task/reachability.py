@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import AbstractSet, Dict, List, Optional, Sequence, Set, Tuple
 
 import numpy as np
 
@@ -27,8 +27,8 @@ from .model import Task, bits_of, derived
 Window = List[Tuple[float, float]]  # closed intervals in which a window proposition holds
 
 
-def _windows(props: int, tils: Sequence[Tuple[float, int, bool]], window_props: set
-             ) -> Dict[int, Window]:
+def _windows(props: int, tils: Sequence[Tuple[float, int, bool]],
+             window_props: AbstractSet[int]) -> Dict[int, Window]:
     """The intervals (relative to now) in which each window proposition holds."""
     out: Dict[int, Window] = {}
     for p in window_props:
@@ -71,7 +71,7 @@ class _Actions:
     fluents that actions change: 0 is used then)."""
 
     def __init__(self, task: Task):
-        self.adders = set()
+        self.adders: Set[int] = set()
         self.rows = []
         for a in task.actions:
             end = a.end
@@ -118,7 +118,7 @@ def unreachable_goals(task: Task, props: int, values, tils: Sequence[Tuple[float
     waits: List[Tuple[int, ...]] = []
     parts = []
     users: Dict[int, List[int]] = {}
-    no_windows = ([], [], [])
+    no_windows: Tuple[List[Window], List[Window], List[Window]] = ([], [], [])
     for i, (row, conditions) in enumerate(zip(static.rows, static.conditions)):
         if conditions & window_props:
             plain = tuple(conditions - window_props)

@@ -178,15 +178,16 @@ class MultiValuedTask:
         for v, var in enumerate(variables):
             self._default |= 1 << (var.fluents[1] if var.binary else self.none_fluent[v])
         self.actions = tuple(self._translate(a) for a in seq)
-        self.goal = self._conditions(task.goal_pos_bits, task.goal_neg_bits)
-        if self.goal is None:
+        goal = self._conditions(task.goal_pos_bits, task.goal_neg_bits)
+        if goal is None:
             raise ValueError(f"task {task.name}: the goal asks for two values of one variable")
+        self.goal = goal
         self.achievers: Dict[int, Tuple[int, ...]] = {}
         lists: Dict[int, List[int]] = defaultdict(list)
-        for a in self.actions:
-            if a is not None:
-                for f in bits_of(a.eff):
-                    lists[f].append(a.index)
+        for mv_action in self.actions:
+            if mv_action is not None:
+                for f in bits_of(mv_action.eff):
+                    lists[f].append(mv_action.index)
         self.achievers = {f: tuple(v) for f, v in lists.items()}
 
     # --- translation -------------------------------------------------------------------------

@@ -19,12 +19,12 @@ Re-timing an action sequence back into a time-triggered plan is one layer up, in
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Dict, Sequence, Tuple
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Dict, Sequence, Set, Tuple
 
 import numpy as np
 
-from .expressions import Comparison, Expr, fluents_of, holds, simplify, substitute
+from .expressions import Comparison, Expr, Values, fluents_of, holds, simplify, substitute
 from .model import NumericEffect, Task, bitset, derived, index_array
 
 
@@ -40,11 +40,18 @@ class SequentialAction:
     delete: np.ndarray
     num_pre: Tuple[Comparison, ...]
     num_eff: Tuple[NumericEffect, ...]
+    if TYPE_CHECKING:  # set by __post_init__, not dataclass fields (declared for mypy only)
+        pre_pos_bits: int = field(init=False)
+        pre_neg_bits: int = field(init=False)
+        add_bits: int = field(init=False)
+        delete_bits: int = field(init=False)
+        fluents_read: frozenset = field(init=False)
+        fluents_written: frozenset = field(init=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("pre_pos", "pre_neg", "add", "delete"):
             object.__setattr__(self, f"{name}_bits", bitset(getattr(self, name)))
-        read = set()
+        read: Set[int] = set()
         for _, left, right in self.num_pre:
             read |= fluents_of(left) | fluents_of(right)
         for eff in self.num_eff:
@@ -52,7 +59,7 @@ class SequentialAction:
         object.__setattr__(self, "fluents_read", frozenset(read))
         object.__setattr__(self, "fluents_written", frozenset(e.fluent for e in self.num_eff))
 
-    def applicable(self, props: int, values: Sequence[float]) -> bool:
+    def applicable(self, props: int, values: Values) -> bool:
         return (props & self.pre_pos_bits) == self.pre_pos_bits \
             and not (props & self.pre_neg_bits) and all(holds(c, values) for c in self.num_pre)
 

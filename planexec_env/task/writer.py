@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Iterable, Optional, Sequence, Tuple
+from typing import Dict, Iterable, List, Optional, Tuple
 
 import numpy as np
 
-from .expressions import to_pddl
+from .expressions import Values, to_pddl
 from .model import Task, derived
 
 
@@ -30,7 +30,7 @@ def _static_init(task: Task) -> list:
         for f, v in zip(t.static_fluents, t.static_values) if not np.isnan(v)])
 
 
-def problem_text(task: Task, props: int, values: Sequence[float], *,
+def problem_text(task: Task, props: int, values: Values, *,
                  tils: Iterable[Tuple[float, int, bool]] = (), name: Optional[str] = None,
                  extra_init: Iterable[str] = (), extra_goals: Iterable[str] = (),
                  constants: Iterable[str] = (), metric: bool = True) -> str:
@@ -41,7 +41,7 @@ def problem_text(task: Task, props: int, values: Sequence[float], *,
     ``extra_goals``; ``constants`` are objects the domain declares; ``metric=False`` leaves
     the metric out.
     """
-    by_type = {}
+    by_type: Dict[str, List[str]] = {}
     constants = set(constants)   # declared by the domain (``:constants``), not again here
     for obj, typ in task.objects.items():
         if obj in constants:
