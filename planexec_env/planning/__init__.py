@@ -24,7 +24,7 @@ from .kairos_planner import KairosPlanner
 from .lpg_planner import LPGPlanner
 from ..plans.time_triggered import PlanStep, TimeTriggeredPlan
 from .portfolio import BestPlanner, PortfolioPlanner
-from .result import PlannerResult, PlanStatus
+from .result import Planner, PlannerResult, PlanStatus
 from .schedule import DEFAULT_EPSILON, separate
 
 PLANNERS = {"portfolio": PortfolioPlanner, "best": BestPlanner, "kairos": KairosPlanner,
@@ -34,7 +34,7 @@ DEFAULT_PLANNER = "portfolio"
 DEFAULT_INITIAL_PLANNER = "best"
 
 
-def make_planner(name: str = DEFAULT_PLANNER, **settings):
+def make_planner(name: str = DEFAULT_PLANNER, **settings) -> Planner:
     """A planner by name (``portfolio``: LPG-td then Kairos, ``best``: the initial-plan
     planner, ``kairos``, ``lpg``, or ``lama``: classical tasks only) with its settings."""
     try:
@@ -43,7 +43,7 @@ def make_planner(name: str = DEFAULT_PLANNER, **settings):
         raise ValueError(f"unknown planner {name!r}; choose one of {sorted(PLANNERS)}") from None
 
 
-def plan_task(task, planner: Union[str, object] = DEFAULT_PLANNER, time_limit: float = 10.0,
+def plan_task(task, planner: Union[str, Planner] = DEFAULT_PLANNER, time_limit: float = 10.0,
               *, cache: Optional[PlanCache] = None, use_cache: bool = True,
               epsilon: float = DEFAULT_EPSILON) -> PlannerResult:
     """Plans ``task`` under a hard time limit; the plan comes back epsilon-separated.
@@ -61,7 +61,7 @@ def plan_task(task, planner: Union[str, object] = DEFAULT_PLANNER, time_limit: f
         if hit is not None:
             return replace(hit, time=0.0, cached=True)
     result = planner.solve_pddl(task.domain_pddl, task.problem_pddl, time_limit, epsilon)
-    if result.solved:
+    if result.solved and result.plan is not None:  # a SOLVED result has a plan
         try:
             result = replace(result, plan=separate(task, result.plan, epsilon))
             if hasattr(planner, "improve"):

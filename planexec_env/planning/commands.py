@@ -24,7 +24,7 @@ def plan_command(domain: Union[str, Path], problem: Union[str, Path], *, planner
 
     task = load_task(domain, problem)
     result = plan_task(task, planner, time_limit, use_cache=use_cache)
-    if not result.solved:
+    if not result.solved or result.plan is None:  # (a SOLVED result has a plan)
         print(f"; {planner}: {result.status.value}: {result.reason}", file=sys.stderr)
         if result.stderr:
             print(result.stderr, file=sys.stderr)
@@ -52,7 +52,7 @@ def suite_command(*, planner: str = "best", time_limit: float = 30.0,
         began = time.perf_counter()
         result = plan_task(task, planner, time_limit, use_cache=use_cache)
         elapsed = time.perf_counter() - began
-        if result.solved:
+        if result.solved and result.plan is not None:  # (a SOLVED result has a plan)
             ok = validate(task, result.plan)
             print(f"{entry.name:<24} {len(task.actions):>7} {len(result.plan):>5} "
                   f"{result.plan.makespan:>9.3f} {elapsed:>7.3f}  {'yes' if ok else 'NO'}")

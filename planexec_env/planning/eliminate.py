@@ -11,7 +11,7 @@ caller's predicate (the planners use Kairos' validator, ~0.5 ms per check).
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence, Tuple
 
 from ..task.model import Task
 from ..plans.time_triggered import PlanStep, TimeTriggeredPlan, round_time
@@ -27,6 +27,7 @@ def without(plan: TimeTriggeredPlan, removed: Sequence[int]) -> TimeTriggeredPla
 
 def _first_removable(plan: TimeTriggeredPlan, valid: Valid, size: int):
     n = len(plan.steps)
+    candidates: Iterator[Tuple[int, ...]]
     if size == 1:
         candidates = ((i,) for i in range(n))
     else:

@@ -24,7 +24,7 @@ from typing import Dict, List, Optional, Tuple
 
 from .external import run_killable, task_files
 from ..plans.time_triggered import PlanStep, TimeTriggeredPlan
-from .result import PlannerResult, PlanStatus
+from .result import PlannerResult, PlanStatus, ResultFields
 
 
 _SOLVED = {0, 1, 2, 3}           # a plan, possibly with a limit hit afterwards (anytime aliases)
@@ -131,11 +131,11 @@ class FastDownwardPlanner:
                                             "killed)", settings=self.settings())
             stdout = run.stdout.replace(tmp + os.sep, "")  # "p.pddl", not the temp path
             stderr, returncode = run.stderr, run.returncode
-        base = dict(planner=self.name, time=elapsed, settings=self.settings())
+        base = ResultFields(planner=self.name, time=elapsed, settings=self.settings())
         status, reason = classify(returncode, plan_text is not None, stdout,
                                   domain_text, elapsed, time_limit)
         tail = stderr[-1000:] + stdout[-1000:]
-        if status is PlanStatus.SOLVED:
+        if status is PlanStatus.SOLVED and plan_text is not None:  # SOLVED implies a plan
             try:
                 return PlannerResult(status, read_fd_plan(plan_text, "fd plan"), **base)
             except ValueError as e:

@@ -16,10 +16,10 @@ machine's speed) and is never cached.
 from __future__ import annotations
 
 import time
-from typing import Dict, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Optional, Sequence, Tuple, Union, cast
 
 from ..plans.time_triggered import PlanStep, TimeTriggeredPlan, round_time
-from .result import PlannerResult, PlanStatus
+from .result import PlannerResult, PlanStatus, ResultFields
 from .worker import shared_worker
 
 #: Kairos search presets tried in turn, each with its bound on expanded states (see
@@ -158,17 +158,18 @@ def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
         tried.append(f"{preset}: " + ("the safety net" if run["clock"] else "over its bound"
                                       if run["over"] else result.status.name.lower()))
         if run["plans"]:
-            steps = len(run["plans"][-1].steps)
-            if max_steps is None or steps <= max_steps:
+            length = len(run["plans"][-1].steps)
+            if max_steps is None or length <= max_steps:
                 plan = run["plans"][-1]
                 break
-            tried[-1] = f"{preset}: a plan of {steps} steps, more than max_steps={max_steps}"
+            tried[-1] = f"{preset}: a plan of {length} steps, more than max_steps={max_steps}"
             continue
         if result.status == kairos.Status.UNSOLVABLE and not run["over"]:
             break
         if time.monotonic() >= deadline and k < len(presets) - 1:
             clock_limited = True  # the presets left were not tried: the clock decided
             break
+    assert result is not None  # presets is never empty (KairosPlanner rejects an empty search)
     steps = None
     if plan is not None:
         steps = [(s.time, s.name, list(s.args), s.duration if plan.temporal else None)
@@ -204,7 +205,8 @@ _STATUS = {
 def _preset(entry: Preset, default_limit: int) -> Tuple[str, int]:
     if isinstance(entry, str):
         return entry, default_limit
-    name, limit = entry
+    # not a str here; mypy keeps str in the narrowed type since a str is a Sequence
+    name, limit = cast("Tuple[Any, Any]", entry)
     if not isinstance(name, str) or int(limit) < 1:
         raise ValueError(f"search: each entry is a preset name or (name, max_expansions >= 1),"
                          f" got {entry!r}")
@@ -280,7 +282,7 @@ class KairosPlanner:
             __name__, "_solve_in_child", (domain_text, problem_text, options),
             hard_limit=time_limit + GRACE_SECONDS)
         elapsed = time.perf_counter() - began
-        base = dict(planner=self.name, time=elapsed, settings=self.settings())
+        base = ResultFields(planner=self.name, time=elapsed, settings=self.settings())
         if outcome.kind == "timeout":
             return PlannerResult(PlanStatus.TIMEOUT, None, reason=(
                 f"no plan within {time_limit:g} s; {outcome.message}"), clock_limited=True,

@@ -16,11 +16,11 @@ import os
 import shutil
 import stat
 from pathlib import Path
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, TypedDict
 
 from .external import run_killable, task_files
 from ..plans.time_triggered import TimeTriggeredPlan
-from .result import PlannerResult, PlanStatus
+from .result import PlannerResult, PlanStatus, ResultFields
 
 
 def lpg_binary() -> str:
@@ -49,12 +49,21 @@ def lpg_binary() -> str:
         return str(copy)
 
 
+class LPGEffort(TypedDict, total=False):
+    """Effort settings of :class:`LPGPlanner` (its keyword arguments of the same names)."""
+
+    search_steps: int
+    restarts: int
+    repeats: int
+    best_first: bool
+
+
 #: LPG's own effort settings, and the command-line flag of each (``best_first`` is a switch).
-LPG_DEFAULTS = dict(search_steps=500, restarts=9, repeats=5, best_first=True)
+LPG_DEFAULTS: Dict[str, int] = dict(search_steps=500, restarts=9, repeats=5, best_first=True)
 _FLAGS = dict(search_steps="-search_steps", restarts="-restarts", repeats="-repeats")
 
 #: The bounds of :func:`bounded_lpg`: two restarts of one repeat, no best-first fallback.
-BOUNDED = dict(restarts=2, repeats=1, best_first=False)
+BOUNDED = LPGEffort(restarts=2, repeats=1, best_first=False)
 
 
 class LPGPlanner:
@@ -136,7 +145,7 @@ class LPGPlanner:
                                      reason=f"no plan within {time_limit:g} s (lpg killed)",
                                      settings=self.settings(), clock_limited=True)
             elapsed, stdout = run.elapsed, run.stdout
-            base = dict(planner=self.name, time=elapsed, settings=self.settings())
+            base = ResultFields(planner=self.name, time=elapsed, settings=self.settings())
             tail = run.stderr[-1000:] + stdout[-1000:]
             if run.returncode < 0:
                 return PlannerResult(PlanStatus.CRASH, None, reason=(

@@ -24,12 +24,12 @@ from __future__ import annotations
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, cast
 
 from .kairos_planner import KairosPlanner
 from .lpg_planner import bounded_lpg
 from ..plans.time_triggered import TimeTriggeredPlan
-from .result import PlannerResult, PlanStatus
+from .result import Planner, PlannerResult, PlanStatus
 from .schedule import DEFAULT_EPSILON
 from .validate import check_texts
 
@@ -37,8 +37,8 @@ from .validate import check_texts
 def _checked(member, result: PlannerResult, domain_text: str, problem_text: str,
              epsilon: float) -> PlannerResult:
     """``result``, failed (CRASH) when its plan does not validate; Kairos validates its own."""
-    if not result.solved or isinstance(member, KairosPlanner):
-        return result
+    if not result.solved or result.plan is None or isinstance(member, KairosPlanner):
+        return result  # (a SOLVED result has a plan)
     check = check_texts(domain_text, problem_text, result.plan, epsilon)
     if check:
         return result
@@ -76,10 +76,10 @@ class PortfolioPlanner:
     name = "portfolio"
     supports_max_steps = True
 
-    def __init__(self, members: Optional[Sequence] = None, eliminate: bool = True):
+    def __init__(self, members: Optional[Sequence[Planner]] = None, eliminate: bool = True):
         self.eliminate = bool(eliminate)
-        self.members = list(members) if members is not None else [bounded_lpg(),
-                                                                  bounded_kairos()]
+        self.members: List[Planner] = (list(members) if members is not None
+                                       else [bounded_lpg(), bounded_kairos()])
         if not self.members:
             raise ValueError("members: give at least one planner")
 
@@ -110,17 +110,17 @@ class PortfolioPlanner:
                                        reason=f"{type(e).__name__}: {e}", clock_limited=False)
             result = _checked(member, answer, domain_text, problem_text, eps)
             clock |= bool(result.clock_limited)
-            if result.solved and self.eliminate:
+            if result.solved and result.plan is not None and self.eliminate:
                 from .eliminate import eliminate_actions
 
                 result = replace(result, plan=eliminate_actions(
                     result.plan, lambda plan: bool(check_texts(domain_text, problem_text, plan,
                                                                eps)), pairs=False))
-            if result.solved and (max_steps is None or len(result.plan.steps) <= max_steps):
-                return replace(result, planner=self.name, time=time.perf_counter() - began,
-                               settings=self.settings(), clock_limited=clock,
-                               reason=f"found by {member.name}")
-            if result.solved:
+            if result.solved and result.plan is not None:  # a SOLVED result has a plan
+                if max_steps is None or len(result.plan.steps) <= max_steps:
+                    return replace(result, planner=self.name, time=time.perf_counter() - began,
+                                   settings=self.settings(), clock_limited=clock,
+                                   reason=f"found by {member.name}")
                 tried.append(f"{member.name}: a plan of {len(result.plan.steps)} steps, more "
                              f"than max_steps={max_steps}")
                 continue
@@ -184,7 +184,9 @@ class BestPlanner:
         clock = any(r.clock_limited for r in results)
         solved = [(r, seed) for seed, r in enumerate(results, 1) if r.solved]
         if solved:
-            best, seed = min(solved, key=lambda rs: (_quality(rs[0].plan), rs[1]))
+            # a SOLVED result has a plan (PlannerResult.plan)
+            best, seed = min(solved, key=lambda rs: (
+                _quality(cast(TimeTriggeredPlan, rs[0].plan)), rs[1]))
             return replace(best, planner=self.name, time=time.perf_counter() - began,
                            settings=self.settings(), clock_limited=clock,
                            reason=f"lpg seed {seed} of {self.seeds}")
@@ -203,8 +205,8 @@ class BestPlanner:
         """``result`` with its plan shortened (:func:`~planexec_env.planning.eliminate.shorten`)
         when ``eliminate`` is on; the shortened plan is confirmed by unified-planning's
         validator, else the plan is kept as it was."""
-        if not (self.eliminate and result.solved):
-            return result
+        if not (self.eliminate and result.solved) or result.plan is None:
+            return result  # (a SOLVED result has a plan)
         from .eliminate import shorten
         from .schedule import separate
         from .validate import validate_texts

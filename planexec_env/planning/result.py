@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Dict, Optional, Protocol, TypedDict
 
 from ..plans.time_triggered import PlanStep, TimeTriggeredPlan
 
@@ -15,6 +15,14 @@ class PlanStatus(str, enum.Enum):
     TIMEOUT = "timeout"              # no plan within the time limit ("no plan found")
     CRASH = "crash"                  # the planner died or reported an internal error
     UNSUPPORTED = "unsupported"      # the planner cannot read this task
+
+
+class ResultFields(TypedDict):
+    """The fields an adapter's results of one call share: ``PlannerResult(..., **base)``."""
+
+    planner: str
+    time: float
+    settings: dict
 
 
 @dataclass(frozen=True)
@@ -70,3 +78,16 @@ class PlannerResult:
         return cls(PlanStatus(data["status"]), plan, data["planner"], data["time"],
                    data["reason"], data["stderr"], cached, data.get("settings", {}),
                    bool(data.get("clock_limited", False)))
+
+
+class Planner(Protocol):
+    """What :func:`~planexec_env.planning.plan_task` and the portfolios call on a planner
+    (the adapters: :class:`KairosPlanner`, :class:`LPGPlanner`, :class:`FastDownwardPlanner`,
+    and the portfolios themselves)."""
+
+    name: str
+
+    def settings(self) -> Dict: ...
+
+    def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
+                   epsilon: Optional[float] = None) -> PlannerResult: ...

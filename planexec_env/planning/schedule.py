@@ -10,7 +10,7 @@ before starts, then by plan order.
 
 from __future__ import annotations
 
-from typing import List
+from typing import Dict, List, Tuple, cast
 
 from ..task.model import GroundAction, SnapAction, Task, derived
 from ..plans.time_triggered import PlanStep, TimeTriggeredPlan, round_time
@@ -66,8 +66,8 @@ class _Mutexes:
 
     def __init__(self, task: Task):
         self.task = task
-        self.footprints = {}
-        self.pairs = {}
+        self.footprints: Dict[Tuple[int, bool], Footprint] = {}
+        self.pairs: Dict[Tuple[tuple, tuple], bool] = {}
 
     @classmethod
     def of(cls, task: Task) -> "_Mutexes":
@@ -77,7 +77,9 @@ class _Mutexes:
         key = (action.index, end)
         found = self.footprints.get(key)
         if found is None:
-            found = self.footprints[key] = Footprint(action, action.end if end else action.start)
+            # the end is asked for only of durative actions (``action.end`` not None)
+            snap = cast(SnapAction, action.end) if end else action.start
+            found = self.footprints[key] = Footprint(action, snap)
         return found
 
     def interferes(self, a: tuple, b: tuple) -> bool:

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
-from typing import Dict, List, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple, cast
 
 import numpy as np
 
@@ -80,7 +80,8 @@ def _atom(text: str) -> Tuple[str, Tuple[str, ...]]:
 
 
 def _predicate_decls(domain: List) -> Dict[str, List]:
-    return {decl[0]: decl for decl in sexpr.section(domain, ":predicates")[1:]
+    # a predicate declaration starts with its name
+    return {cast(str, decl[0]): decl for decl in sexpr.section(domain, ":predicates")[1:]
             if isinstance(decl, list) and decl}
 
 
@@ -89,7 +90,7 @@ def _literal_effects(effect, timing_default: str):
     for item in sexpr.conjuncts(effect):
         timing = timing_default
         if isinstance(item, list) and item and item[0] == "at" and len(item) == 3:
-            timing, item = item[1], item[2]
+            timing, item = cast(str, item[1]), item[2]  # (at start|end effect)
         if not isinstance(item, list) or not item:
             continue
         positive = True
@@ -103,13 +104,14 @@ def _literal_effects(effect, timing_default: str):
 
 def lock_domain(domain_text: str, locked: Sequence[Tuple[str, bool]], *,
                 wait_fact: bool = False, extra_actions: Sequence[List] = (),
-                extra_predicates: Sequence[str] = (), constants: Dict[str, str] = None,
+                extra_predicates: Sequence[str] = (), constants: Optional[Dict[str, str]] = None,
                 source: str = "domain") -> str:
     """The domain with lock predicates for ``locked`` ``(predicate, positive)`` pairs (see
     the module docstring), the ``planexec_go`` gate when ``wait_fact``, and
     ``extra_actions`` (s-expressions) appended; ``constants`` (object -> type) are the
     objects the extra actions name, declared as the domain's ``:constants``."""
-    domain = sexpr.parse(domain_text, source)
+    # a domain text is a (define ...) list, never a bare atom
+    domain = cast(List[sexpr.SExpr], sexpr.parse(domain_text, source))
     if constants:
         declared = []
         for obj, typ in constants.items():
@@ -119,7 +121,7 @@ def lock_domain(domain_text: str, locked: Sequence[Tuple[str, bool]], *,
         domain.insert(at, [":constants", *declared])
     decls = _predicate_decls(domain)
     predicates = sexpr.section(domain, ":predicates")
-    names = {}
+    names: Dict[Tuple[str, bool], str] = {}
     for pred, positive in sorted(set(locked)):
         if pred not in decls:
             raise KeyError(f"{source}: no predicate {pred!r} to protect")
@@ -133,9 +135,9 @@ def lock_domain(domain_text: str, locked: Sequence[Tuple[str, bool]], *,
         effect = sexpr.field_value(action, ":effect")
         for timing, positive, pred, args in list(_literal_effects(effect, "start")):
             # a delete threatens a positive protected fact, an add a negative one
-            name = names.get((pred, not positive))
-            if name is not None:
-                sexpr.add_condition(action, timing, ["not", [name, *args]])
+            lock = names.get((pred, not positive))
+            if lock is not None:
+                sexpr.add_condition(action, timing, ["not", [lock, *args]])
         if wait_fact:
             sexpr.add_condition(action, "start", [GO_FACT])
     domain.extend(copy.deepcopy(list(extra_actions)))

@@ -26,7 +26,7 @@ import threading
 import time
 import traceback
 from dataclasses import dataclass
-from typing import Any, Optional, Tuple
+from typing import IO, Any, Optional, Tuple
 
 _HEADER = struct.Struct("<Q")
 
@@ -109,20 +109,22 @@ def _serve() -> None:
 class WorkerProcess:
     """Calls ``module.function(*args)`` in a child process with a hard time limit."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._proc: Optional[subprocess.Popen] = None
-        self._stderr = None
+        self._stderr: Optional[IO[bytes]] = None
         self._lock = threading.Lock()
 
-    def _ensure(self) -> None:
+    def _ensure(self) -> subprocess.Popen:
+        """The running child, started if there is none."""
         if self._proc is not None and self._proc.poll() is None:
-            return
+            return self._proc
         self.kill()
         self._stderr = tempfile.TemporaryFile()
         self._proc = subprocess.Popen(
             [sys.executable, "-m", "planexec_env.planning.worker"], stdin=subprocess.PIPE,
             stdout=subprocess.PIPE, stderr=self._stderr, start_new_session=True,
             env=dict(os.environ, PLANEXEC_WORKER_PARENT=str(os.getpid())))
+        return self._proc
 
     def _stderr_tail(self) -> str:
         if self._stderr is None:
@@ -134,14 +136,15 @@ class WorkerProcess:
 
     def call(self, module: str, function: str, args: Tuple, hard_limit: float) -> WorkerOutcome:
         with self._lock:
-            self._ensure()
+            proc = self._ensure()
+            assert proc.stdout is not None  # started with stdout=PIPE
             try:
-                _write(self._proc.stdin, (module, function, args))
-                ready, _, _ = select.select([self._proc.stdout], [], [], hard_limit)
+                _write(proc.stdin, (module, function, args))
+                ready, _, _ = select.select([proc.stdout], [], [], hard_limit)
                 if not ready:
                     self.kill()
                     return WorkerOutcome("timeout", message=f"killed after {hard_limit:.1f} s")
-                kind, value = _read(self._proc.stdout)
+                kind, value = _read(proc.stdout)
             except (EOFError, BrokenPipeError, OSError, pickle.UnpicklingError):
                 code = self._proc.wait(timeout=5) if self._proc is not None else None
                 tail = self._stderr_tail()
@@ -165,7 +168,8 @@ class WorkerProcess:
                 pass
             for stream in (self._proc.stdin, self._proc.stdout):
                 try:
-                    stream.close()
+                    if stream is not None:  # (both are pipes)
+                        stream.close()
                 except OSError:
                     pass
         if self._stderr is not None:
