@@ -40,14 +40,16 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Dict, List, Optional, Protocol, Sequence, Tuple
 
+import numpy as np
+
 from planexec_env.planning import TimeTriggeredPlan
 from planexec_env.plans.time_triggered import round_time
 from planexec_env.planning.situated import ExecutingAction, situated_problem
-from planexec_env.plans.graph import PlanContext
-from planexec_env.plans.td_stn import TimeDependentDuration
+from planexec_env.plans.graph import START, PlanContext, build_plan_graph
+from planexec_env.plans.td_stn import TimeDependentDuration, solve_time_dependent
 from planexec_env.sim.repair import Interrupt, RepairRequest, RepairResult
 from planexec_env.task import sexpr
-from planexec_env.task.model import Task, bitset
+from planexec_env.task.model import GroundAction, SnapAction, Task, bitset, index_array
 from planexec_env.task.writer import number_literal
 
 from .replanner import SituatedReplanRepairer, executing_actions
@@ -232,12 +234,6 @@ def bailout_actions(task: Task, names: Sequence[str], options: Sequence[BailoutO
     name, no parameters): no start effects, the option's effects at its end, the interrupted
     action's over-all conditions, and the option's global duration bounds. Used to build the
     plan graph of a plan with bail-outs (cold path); the executor keeps the original task."""
-    from dataclasses import replace
-
-    import numpy as np
-
-    from planexec_env.task.model import GroundAction, SnapAction, index_array
-
     extra = []
     for name, option in zip(names, options):
         k = len(task.actions) + len(extra)
@@ -262,9 +258,6 @@ def retime_with_bailouts(task: Task, plan: TimeTriggeredPlan, chosen: Dict[str, 
     bail-out is a time-dependent action whose start must lie in its option's domain. Returns
     ``(timestamps by step, graph)``: the earliest start and end of every step with the
     bail-outs' real durations, or None when no such schedule exists (e.g. a deadline)."""
-    from planexec_env.plans.graph import START, build_plan_graph
-    from planexec_env.plans.td_stn import solve_time_dependent
-
     names = [s.action for s in plan.steps if s.action in chosen]
     extended = bailout_actions(task, names, [chosen[n] for n in names])
     graph = build_plan_graph(extended, plan, epsilon, context)

@@ -39,7 +39,10 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from planexec_env.plans.graph import PlanContext, build_plan_graph
+from planexec_env.plans.stn import STN
 from planexec_env.sim.repair import PlannerRepairer, RepairRequest, RepairResult
+from planexec_env.task.loader import cache_dir
 from planexec_env.task.model import Task, bits_of
 from planexec_env.task.sas import MultiValuedTask, regressed_plan, relevant
 from planexec_env.plans.retiming import retime
@@ -365,8 +368,6 @@ def machine_id() -> str:
 
 
 def user_model_file() -> Path:
-    from planexec_env.task.loader import cache_dir
-
     return cache_dir() / "repair_tree_model.json"
 
 
@@ -606,9 +607,6 @@ def _misses_deadlines(task: Task, plan, request: RepairRequest, epsilon: float
                       ) -> Optional[str]:
     """Why the re-timed plan cannot run from the request's state with its future TILs (the
     executor's own test: the plan graph's STN), or None."""
-    from planexec_env.plans.graph import PlanContext, build_plan_graph
-    from planexec_env.plans.stn import STN
-
     try:
         graph = build_plan_graph(task, plan, epsilon,
                                  PlanContext(request.props, tuple(request.relative_tils())))

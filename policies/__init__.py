@@ -12,6 +12,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Dict, Protocol, runtime_checkable
 
+from .learned import load as _load
+
 
 @runtime_checkable
 class Policy(Protocol):
@@ -49,8 +51,6 @@ class LoadedPolicy(Protocol):
 
 def load(path):
     """A learned policy from a run folder or model file (see :mod:`policies.learned`)."""
-    from .learned import load as _load
-
     return _load(path)
 
 

@@ -85,7 +85,7 @@ def model_file(path: Union[str, Path]) -> Path:
 
 def load(path: Union[str, Path]) -> LearnedPolicy:
     """The learned policy saved in a run folder (``model.zip`` + ``config.json``)."""
-    from sb3_contrib import MaskablePPO
+    from sb3_contrib import MaskablePPO  # torch and SB3 (2.5 s) load with the first model
 
     model = model_file(path)
     if not model.exists():

@@ -20,18 +20,38 @@ Ray when no address is given).
 from __future__ import annotations
 
 import hashlib
+import importlib.metadata
 import json
 import math
+import multiprocessing
 import platform
 import sys
 import time
+import warnings
 import zlib
 from dataclasses import asdict, dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable, Dict, Iterator, List, Optional, Sequence, Tuple, Union
 
+import numpy
+from tqdm import tqdm
+
+import baselines
+from planexec_env.domains.delivery import DOMAIN_FILE, resolve_stochastic
+from planexec_env.domains.delivery.suite import load_suite
+from planexec_env.envs import make_delivery_env
+from planexec_env.envs.parallel import parallel_env
+from planexec_env.errors import StochasticModelError
+from planexec_env.planning import PLANNERS, plan_task
+from planexec_env.sim import StochasticModel
+from planexec_env.task import sexpr
+from policies import PRETRAINED
+from policies import load as load_policy
+from policies.learned import model_file
+
 from .results import ResultsStore
+from .tables import terminal, write_tables
 
 EpisodeKey = Tuple[str, str, int]  # (task, policy, run)
 
@@ -71,14 +91,10 @@ class EvalConfig:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def _stochastic_path(self) -> Optional[Path]:
-        from planexec_env.domains.delivery import resolve_stochastic
-
         path = resolve_stochastic(self.stochastic)
         return Path(path) if path else None
 
     def entries(self):
-        from planexec_env.domains.delivery.suite import load_suite
-
         entries = load_suite(self.suite)
         if self.tasks:
             known = {e.name for e in entries}
@@ -116,16 +132,12 @@ def code_sha() -> str:
 
 def planexec_version() -> str:
     try:
-        from importlib.metadata import version
-
-        return version("planexec")
+        return importlib.metadata.version("planexec")
     except Exception:  # running from a checkout that is not installed
         return "unknown"
 
 
 def versions() -> str:
-    import numpy
-
     return json.dumps({"planexec": planexec_version(), "python": platform.python_version(),
                        "numpy": numpy.__version__}, sort_keys=True)
 
@@ -147,9 +159,7 @@ def is_learned(name: str) -> bool:
 def learned_path(name: str) -> str:
     """The run folder or model file of a learned policy's name."""
     if name == "learned":
-        import policies
-
-        return str(policies.PRETRAINED)
+        return str(PRETRAINED)
     return name[len(LEARNED):]
 
 
@@ -159,8 +169,6 @@ def make_policy(name: str, env, options: Optional[Dict[str, object]] = None):
     ``planexec train``)."""
     if is_learned(name):
         return _learned(name).bind(env)
-    import baselines
-
     return baselines.make(name, env, **(options or {}))
 
 
@@ -169,19 +177,13 @@ _LOADED: Dict[str, object] = {}
 
 def _learned(name: str):
     if name not in _LOADED:
-        import policies
-
-        _LOADED[name] = policies.load(learned_path(name))
+        _LOADED[name] = load_policy(learned_path(name))
     return _LOADED[name]
 
 
 def check_policy_name(name: str) -> None:
     """Raises ValueError for a name :func:`make_policy` cannot build."""
-    import baselines
-
     if is_learned(name):
-        from policies.learned import model_file
-
         model = model_file(learned_path(name))
         if not model.exists():
             raise ValueError(f"policy {name!r}: {model}: no such model file")
@@ -246,9 +248,6 @@ class EpisodeRunner:
 
     def _env_for(self, name: str):
         """The env a baseline runs in: its repairer and env settings (baselines.spec)."""
-        import baselines
-        from planexec_env.envs import make_delivery_env
-
         if is_learned(name):  # the layout and settings the model was trained with
             spec = baselines.BaselineSpec(name, None, env_kwargs=_learned(name).env_kwargs)
         else:
@@ -267,8 +266,6 @@ class EpisodeRunner:
                 kwargs["repairer"] = spec.repairer(planner=c.planner,
                                                    time_limit=c.plan_time_limit)
             if parallel:
-                from planexec_env.envs.parallel import parallel_env
-
                 self._envs[key] = parallel_env(suite=c.suite, task=c.tasks or None, **kwargs)
             else:  # only the tasks of the sweep are compiled and planned
                 self._envs[key] = make_delivery_env(c.suite, task=c.tasks or None, **kwargs)
@@ -316,8 +313,6 @@ _RUNNER: Optional[EpisodeRunner] = None
 
 def _init_worker(config: EvalConfig) -> None:
     global _RUNNER
-    import warnings
-
     warnings.filterwarnings("ignore", message="pkg_resources is deprecated")
     _RUNNER = EpisodeRunner(config)
 
@@ -326,7 +321,7 @@ def _init_pool_worker(config: EvalConfig) -> None:
     """A pool worker: one torch thread for a learned policy (its single-sample forward gains
     nothing from a second one, which the other workers need)."""
     if any(is_learned(p) for p in config.policies):
-        import torch
+        import torch  # only for a learned policy: a sweep of RO/RP never loads torch (2.5 s)
 
         torch.set_num_threads(1)
     _init_worker(config)
@@ -344,9 +339,6 @@ def _run_in_worker(key: EpisodeKey):
 def _plan_initial(name: str) -> str:
     """In a worker: the initial plan of one suite task, into the on-disk plan cache (the
     workers then share the planning of the suite instead of each planning all of it)."""
-    from planexec_env.domains.delivery.suite import load_suite
-    from planexec_env.planning import plan_task
-
     config = _RUNNER.config
     entry = next(e for e in load_suite(config.suite) if e.name == name)
     plan_task(entry.task(), config.initial_planner, config.plan_time_limit)
@@ -359,9 +351,6 @@ def _local(config: EvalConfig, keys: Sequence[EpisodeKey], workers: int) -> Iter
         for key in keys:
             yield _run_in_worker(key)
         return
-    import multiprocessing
-
-    from planexec_env.domains.delivery.suite import load_suite
 
     context = multiprocessing.get_context("spawn")
     with context.Pool(workers, initializer=_init_pool_worker, initargs=(config,)) as pool:
@@ -372,7 +361,7 @@ def _local(config: EvalConfig, keys: Sequence[EpisodeKey], workers: int) -> Iter
 
 def _ray(config: EvalConfig, keys: Sequence[EpisodeKey], workers: int,
          address: Optional[str]) -> Iterator:
-    try:
+    try:  # Ray is optional (planexec[ray])
         import ray
         from ray.util import ActorPool
     except ImportError:
@@ -425,10 +414,6 @@ def check_workers(workers: int, backend: str) -> None:
 def check_stochastic(stochastic) -> None:
     """Loads and validates an EvalConfig's ``stochastic`` for the Robot Delivery domain's
     action schemas and predicates; ValueError naming the file and the field."""
-    from planexec_env.domains.delivery import DOMAIN_FILE, resolve_stochastic
-    from planexec_env.errors import StochasticModelError
-    from planexec_env.sim import StochasticModel
-
     schemas, predicates = domain_names(DOMAIN_FILE)
     try:
         StochasticModel.resolve(resolve_stochastic(stochastic), schemas, predicates)
@@ -438,8 +423,6 @@ def check_stochastic(stochastic) -> None:
 
 def domain_names(domain_file: Union[str, Path]) -> Tuple[List[str], List[str]]:
     """The action schema and predicate names a PDDL domain declares."""
-    from planexec_env.task import sexpr
-
     domain = sexpr.parse(Path(domain_file).read_text(), str(domain_file))
     schemas = sorted(action[1] for action in sexpr.actions(domain))
     declared = sexpr.section(domain, ":predicates")[1:]
@@ -465,8 +448,6 @@ def _check_positive(name: str, value, integer: bool = False) -> None:
 
 
 def _check_planner(planner: str) -> None:
-    from planexec_env.planning import PLANNERS
-
     if planner not in PLANNERS:
         raise ValueError(f"planner: unknown planner {planner!r}; choose one of "
                          f"{', '.join(sorted(PLANNERS))}")
@@ -519,8 +500,6 @@ def run_sweep(config: EvalConfig, results: Union[str, Path], *, workers: int = 1
 
 
 def _progress(total: int, enabled: bool):
-    from tqdm import tqdm
-
     return tqdm(total=total, unit="episode", disable=not enabled, dynamic_ncols=True,
                 file=sys.stderr)
 
@@ -538,8 +517,6 @@ def eval_command(*, out: Union[str, Path] = "results/paper", suite: str = "paper
     then Table 4a of the sweep's rows for ``policies`` and ``runs``, printed and written to
     ``out/table4a.{md,csv,png}``. Returns 1 if an episode raised, else 0; a bad setting
     raises ValueError before any episode or file."""
-    from .tables import terminal, write_tables
-
     options = {} if ro_max_seconds is None else {"ro": {"max_seconds": ro_max_seconds}}
     config = EvalConfig(suite=suite, policies=tuple(policies), runs=runs, seed=seed,
                         tasks=None if tasks is None else tuple(tasks), planner=planner,

@@ -54,6 +54,15 @@ from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
+from tqdm import tqdm
+
+import baselines
+from baselines.dispatchers import PlanOrderPolicy
+from planexec_env.envs import DispatchEnv
+from planexec_env.envs.parallel import DispatchParallelEnv
+
+from .evaluate import code_sha
+from .memo import _folder, file_digest
 
 @dataclass
 class Demonstrations:
@@ -176,8 +185,6 @@ class _Builder:
 def _substitute(env, mask: np.ndarray) -> int:
     """A learner-feasible action in place of a teacher action the mask forbids: WAIT, else
     RP's plan-order choice, else the first allowed action."""
-    from baselines.dispatchers import PlanOrderPolicy
-
     if mask[env.WAIT]:
         return env.WAIT
     choice = PlanOrderPolicy.next_plan_action(env, env.executor)
@@ -227,8 +234,6 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
     is a function of code, tasks, settings and seeds), ``mismatch`` (teacher actions the
     learner's mask forbids, by kind) and ``mismatch_share`` (of the steps).
     """
-    import baselines
-
     if joint_labels not in ("instant", "sequential"):
         raise ValueError(f"joint_labels must be 'instant' or 'sequential', got "
                          f"{joint_labels!r}")
@@ -238,14 +243,10 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
     kwargs = dict(env_kwargs, symbolic_info=True)
     rng = np.random.default_rng(seed)
     if multi_agent:
-        from planexec_env.envs.parallel import DispatchParallelEnv
-
         penv = DispatchParallelEnv(tasks, **kwargs)
         base = penv.dispatch_env
         space = penv.observation_space(penv.possible_agents[0])["observation"]
     else:
-        from planexec_env.envs import DispatchEnv
-
         penv = None
         base = DispatchEnv(tasks, **kwargs)
         space = base.observation_space
@@ -255,8 +256,6 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
     stats = Counter()
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=len(pairs), unit="episode", dynamic_ncols=True)
     for e, (name, env_seed) in enumerate(pairs):
         policy.reset()
@@ -385,9 +384,6 @@ def cached_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teacher
                           **kwargs) -> Demonstrations:
     """:func:`collect_demonstrations` (teacher only, no learner), read back from the planexec
     cache when the code, the tasks' files, the settings and the seeds are the same."""
-    from .evaluate import code_sha
-    from .memo import _folder, file_digest
-
     if kwargs.get("learner") is not None:
         raise ValueError("DAgger datasets depend on the learner: collect them directly")
     key = [code_sha(), [t[0] for t in tasks], file_digest(p for t in tasks for p in t[1:]),
@@ -420,7 +416,7 @@ def behaviour_clone(model, dataset: Demonstrations, epochs: int = 10, batch_size
     argmax masked action (the policy's deterministic choice) is the label, and
     ``choice_accuracy``: the same over the rows whose mask allows more than one action (where
     the mask alone does not decide; NaN if there is none)."""
-    import torch as th
+    import torch as th  # torch (2.5 s) loads with the first cloning, not with this module
 
     if epochs < 0 or batch_size < 1 or not lr > 0:
         raise ValueError("epochs >= 0, batch_size >= 1 and lr > 0 are needed")

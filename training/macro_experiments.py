@@ -29,11 +29,15 @@ from pathlib import Path
 from typing import Dict, List, Sequence, Union
 
 import numpy as np
+from tqdm import tqdm
+
+from baselines.macro_repair import LpgAdaptRepairer, MacroRepairer, plan_distance
 
 from planexec_env.domains import depots, driverlog, rovers, satellite, zenotravel
 from planexec_env.planning import plan_task
 from planexec_env.planning.schedule import ground_steps
 from planexec_env.planning.validate import validate
+from planexec_env.sim.repair import RepairRequest, RepairResult
 from planexec_env.task import load_task
 
 from .runs import read_rows, sweep
@@ -103,9 +107,6 @@ def repair_cases(folder: Path, instances: int = 10, per_instance: int = 3, seed:
 
 def run_repair(case: RepairCase, system: str, time_limit: float = 30.0) -> Dict[str, object]:
     """One system on one case: solved (valid for the perturbed problem), cpu time, D."""
-    from baselines.macro_repair import LpgAdaptRepairer, MacroRepairer, plan_distance
-    from planexec_env.sim.repair import RepairRequest
-
     task = load_task(DOMAINS[case.domain][0].DOMAIN_FILE, case.perturbed_file)
     try:
         old = [task.action(name, args).index for name, args in case.old_plan]
@@ -122,8 +123,6 @@ def run_repair(case: RepairCase, system: str, time_limit: float = 30.0) -> Dict[
         result = LpgAdaptRepairer("lpg", time_limit).repair(request)
     elif system == "scratch":
         planned = plan_task(task, planner="kairos", time_limit=time_limit, use_cache=False)
-        from planexec_env.sim.repair import RepairResult
-
         result = RepairResult(planned.plan, planned.reason, planned.time, planned)
     else:
         raise ValueError(f"unknown system {system!r}; choose one of {SYSTEMS}")
@@ -199,7 +198,7 @@ def time_histogram(rows: List[dict], systems: Sequence[str] = SYSTEMS) -> str:
 
 
 def plot_histogram(rows: List[dict], path: Path, systems: Sequence[str] = SYSTEMS) -> None:
-    import matplotlib
+    import matplotlib  # for the figure only (0.2 s)
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -230,8 +229,6 @@ def macro_repair_command(*, out: Union[str, Path] = "results/macro_repair",
     every system on each (resuming the runs already in ``out``); Table 1 and Figure 2 written
     to ``out/table_1.md`` and ``out/figure_2.png``, the table printed. ValueError for an
     unknown domain, before any file."""
-    from tqdm import tqdm
-
     out = Path(out)
     unknown = [d for d in domains if d not in DOMAINS]
     if unknown:

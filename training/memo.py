@@ -15,10 +15,12 @@ import os
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from planexec_env.task.loader import cache_dir
+
+from .evaluate import code_sha
+
 
 def _folder(kind: str) -> Path:
-    from planexec_env.task.loader import cache_dir
-
     path = cache_dir() / "training" / kind
     path.mkdir(parents=True, exist_ok=True)
     return path
@@ -36,8 +38,6 @@ def file_digest(paths: Iterable[str]) -> str:
 def remembered(kind: str, key: Any, compute: Callable[[], Any]) -> Any:
     """``compute()``, or its JSON result from an earlier call with the same ``key`` (any
     JSON-able value) and the same code. A file that cannot be read is computed again."""
-    from .evaluate import code_sha
-
     text = json.dumps([code_sha(), key], sort_keys=True, default=str)
     path = _folder(kind) / f"{hashlib.sha256(text.encode()).hexdigest()}.json"
     try:

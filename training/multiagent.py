@@ -18,6 +18,8 @@ from typing import Any, List, Optional, Sequence
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from planexec_env.envs.parallel import DispatchParallelEnv
+
 
 class SharedPolicyVecEnv(VecEnv):
     """``n_envs`` DispatchParallelEnvs over ``tasks``, one VecEnv slot per agent.
@@ -30,8 +32,6 @@ class SharedPolicyVecEnv(VecEnv):
     """
 
     def __init__(self, tasks, env_kwargs: dict, n_envs: int = 1, seed: int = 0):
-        from planexec_env.envs.parallel import DispatchParallelEnv
-
         self.envs = [DispatchParallelEnv(tasks, **env_kwargs) for _ in range(n_envs)]
         self.agents: List[str] = list(self.envs[0].possible_agents)
         first = self.agents[0]

@@ -24,15 +24,20 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
+from tqdm import tqdm
 
+from baselines import PlanOrderPolicy
+from baselines.bailout import BailoutReplanRepairer, GotoBailouts
+from baselines.replanner import SituatedReplanRepairer
 from planexec_env.domains.delivery import DOMAIN_FILE, generate
 from planexec_env.domains.delivery.make_suite import DEADLINE_FACTOR
-from planexec_env.planning import plan_task
+from planexec_env.envs.dispatch import DispatchEnv
+from planexec_env.planning import make_planner, plan_task
 from planexec_env.task import load_task
 
 from .runs import sweep
@@ -107,10 +112,6 @@ def fault_cases(folder: Path, robots: Sequence[int] = (2, 3, 4), instances: int 
 def run_case(case: FaultCase, method: str, planner: str = "kairos",
              time_limit: float = 30.0) -> Dict[str, object]:
     """Executes ``case`` with replanning method ``R`` or ``B``; one result row."""
-    from baselines import PlanOrderPolicy
-    from baselines.replanner import SituatedReplanRepairer
-    from planexec_env.envs.dispatch import DispatchEnv
-
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     repairer = SituatedReplanRepairer(planner, time_limit, wait_for_executing=method == "B")
@@ -194,8 +195,6 @@ TABLE3_PLANNER = ("lpg", {"extra_args": ["-restarts", "200"]})
 
 
 def table3_planner():
-    from planexec_env.planning import make_planner
-
     name, settings = TABLE3_PLANNER
     return make_planner(name, **settings)
 
@@ -221,8 +220,6 @@ def battery_cases(folder: Path, count: int = 14, seed: int = 0, planner=None,
     """``count`` cases with 4 or 5 deliveries, each due ``slack`` (uniform) after the time the
     fault-free first plan delivers it; the dock ``wp0`` and ``stations - 1`` other waypoints
     are charging stations. Layouts whose deadline task the planner cannot solve are skipped."""
-    from dataclasses import replace as dc_replace
-
     planner = planner if planner is not None else table3_planner()
     folder.mkdir(parents=True, exist_ok=True)
     cases: List[BatteryCase] = []
@@ -233,7 +230,7 @@ def battery_cases(folder: Path, count: int = 14, seed: int = 0, planner=None,
                            orders=4 + k % 2, name=f"office_{k:02d}")
         others = sorted(str(w) for w in rng.choice(problem.waypoints[1:], size=stations - 1,
                                                    replace=False))
-        problem = dc_replace(problem, charging_stations=("wp0", *others))
+        problem = replace(problem, charging_stations=("wp0", *others))
         k += 1
         free = folder / f"{problem.name}_free.pddl"
         free.write_text(_helper_at_machine(problem.to_pddl(), problem.machines[0]))
@@ -264,11 +261,6 @@ def run_battery_case(case: BatteryCase, method: str, planner=None,
                      time_limit: float = 30.0) -> Dict[str, object]:
     """Executes ``case`` with ``B`` (wait), ``R`` (situated, no bail-outs), ``dock`` or
     ``stations`` (situated with bail-outs to those targets); one result row."""
-    from baselines import PlanOrderPolicy
-    from baselines.bailout import BailoutReplanRepairer, GotoBailouts
-    from baselines.replanner import SituatedReplanRepairer
-    from planexec_env.envs.dispatch import DispatchEnv
-
     planner = planner if planner is not None else table3_planner()
     positions = {w: (x, y) for w, x, y in case.positions}
     if method in ("B", "R"):
@@ -349,8 +341,6 @@ def situated_command(*, out: Union[str, Path] = "results/situated",
                      planner: str = "kairos", time_limit: float = 30.0) -> int:
     """``planexec situated``: the sweeps of paper 001's ``tables`` (resuming the runs already
     in ``out``), written to ``out/tables_1_2.md`` and ``out/table_3.md`` and printed."""
-    from tqdm import tqdm
-
     out = Path(out)
     text = ""
     if "1" in tables or "2" in tables:

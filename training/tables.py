@@ -16,6 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
+from .results import ResultsStore
+
 GROUPS: Tuple[Tuple[str, str, Optional[int]], ...] = (
     ("df2", "Deadline-free, 2 orders", 2),
     ("df3", "Deadline-free, 3 orders", 3),
@@ -206,7 +208,7 @@ def write_csv(cells: Sequence[Cell], path: Path) -> None:
 def plot(cells: Sequence[Cell], path: Path) -> None:
     """Coverage, replans and actions per policy and task group, with 95% intervals, beside
     the paper's values (hollow markers)."""
-    import matplotlib
+    import matplotlib  # with numpy, for the figure only: the module loads without either
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -271,8 +273,6 @@ def table_command(results: Union[str, Path], *, config: Optional[str] = None,
     holding it) for configuration ``config`` (needed when the file holds several), printed
     and written to ``out`` (default: beside the results file). ValueError for a missing or
     empty file."""
-    from .results import ResultsStore
-
     path = Path(results)
     results = path / "results.sqlite" if path.is_dir() else path
     if not results.exists():

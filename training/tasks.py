@@ -19,6 +19,15 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
+from planexec_env.domains.delivery import DOMAIN_FILE, generate
+from planexec_env.domains.delivery.suite import load_suite
+from planexec_env.envs import make_delivery_env
+from planexec_env.planning import DEFAULT_INITIAL_PLANNER, plan_task
+from planexec_env.task import load_task
+from planexec_env.task.loader import cache_dir
+
+from .memo import file_digest, remembered
+
 TaskSource = Tuple[str, str, str]
 POOL_MASTER_SEED = 7_000_001  # the suite's is make_suite.MASTER_SEED = 2026
 
@@ -32,8 +41,6 @@ def _written(folder: Path, problem) -> Path:
 
 
 def _cache_dir() -> Path:
-    from planexec_env.task.loader import cache_dir
-
     path = cache_dir() / "training_pool"
     path.mkdir(parents=True, exist_ok=True)
     return path
@@ -42,12 +49,6 @@ def _cache_dir() -> Path:
 def suite_layout(suite: str = "paper") -> Dict[str, object]:
     """The observation/action layout of the suite's env (``DispatchEnv.layout_kwargs``): a
     policy trained with it runs on the suite."""
-    from planexec_env.domains.delivery import DOMAIN_FILE
-    from planexec_env.domains.delivery.suite import load_suite
-    from planexec_env.envs import make_delivery_env
-
-    from .memo import file_digest, remembered
-
     files = [str(DOMAIN_FILE)] + [e.problem_file for e in load_suite(suite)]
     return remembered("suite_layout", [suite, file_digest(files)],
                       lambda: make_delivery_env(suite, stochastic=None).layout_kwargs())
@@ -62,11 +63,6 @@ def training_pool(size: int = 48, seed: int = 0, layout: Dict[str, object] = Non
                   deadline_share: float = 9 / 39) -> List[TaskSource]:
     """``size`` generated problems as ``(name, domain_file, problem_file)``, the same for the
     same ``seed``; about ``deadline_share`` of them with deadlines."""
-    from planexec_env.domains.delivery import DOMAIN_FILE, generate
-    from planexec_env.domains.delivery.suite import load_suite
-    from planexec_env.planning import DEFAULT_INITIAL_PLANNER, plan_task
-    from planexec_env.task import load_task
-
     layout = layout or suite_layout()
     held_out = {hashlib.sha256(Path(e.problem_file).read_bytes()).hexdigest()
                 for e in load_suite()}

@@ -29,13 +29,25 @@ from __future__ import annotations
 import csv
 import json
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
+from tqdm import tqdm
+
+import baselines
+from planexec_env.domains.delivery import resolve_stochastic
+from planexec_env.envs import DispatchEnv, RewardConfig
+from planexec_env.envs.observation import ObservationLayout
+from planexec_env.envs.parallel import DispatchParallelEnv
+from policies.learned import LearnedPolicy
 
 from .evaluate import Episode, play_episode
+from .imitation import behaviour_clone, cached_demonstrations, collect_demonstrations
+from .memo import file_digest, remembered
+from .tasks import suite_layout, training_pool
 
 
 @dataclass
@@ -70,9 +82,6 @@ class TrainConfig:
 
 
 def _env_kwargs(config: TrainConfig, layout: dict) -> dict:
-    from planexec_env.domains.delivery import resolve_stochastic
-    from planexec_env.envs import RewardConfig
-
     return dict(stochastic=str(resolve_stochastic(config.stochastic)), max_steps=config.max_steps,
                 reward=RewardConfig(**config.reward), repair_when=config.repair_when,
                 symbolic_info=False, **layout)
@@ -82,8 +91,8 @@ def make_env(tasks, env_kwargs: dict, seed: int, monitor: Optional[str] = None):
     """One training env (a Monitor-wrapped DispatchEnv), seeded."""
     from stable_baselines3.common.monitor import Monitor
 
-    from planexec_env.envs import DispatchEnv
-
+    # torch, SB3 and sb3-contrib (2.5 s), tensorboard and matplotlib load where training or
+    # plotting starts, not with this module
     env = DispatchEnv(tasks, **env_kwargs)
     env.reset(seed=seed)
     return Monitor(env, filename=monitor)
@@ -96,8 +105,6 @@ class _EnvFactory:
         self.tasks, self.env_kwargs, self.seed, self.monitor = tasks, env_kwargs, seed, monitor
 
     def __call__(self):
-        import warnings
-
         warnings.filterwarnings("ignore", message="pkg_resources is deprecated")
         return make_env(self.tasks, self.env_kwargs, self.seed, self.monitor)
 
@@ -124,16 +131,10 @@ def evaluate_model(model, tasks, env_kwargs: dict, seeds: Sequence[int],
                    multi_agent: bool = False) -> Dict[str, float]:
     """The model's masked deterministic episodes on ``tasks`` x ``seeds``: success rate,
     replans and actions per successful episode, invalid actions chosen."""
-    from policies.learned import LearnedPolicy
-
     if multi_agent:
-        from planexec_env.envs.parallel import DispatchParallelEnv
-
         env = DispatchParallelEnv(tasks, **env_kwargs)
         policy = LearnedPolicy(model, {"train": {"multi_agent": True}})
     else:
-        from planexec_env.envs import DispatchEnv
-
         env = DispatchEnv(tasks, **env_kwargs)
         policy = LearnedPolicy(model).bind(env)
     return summarise([play_episode(policy, env, t, s) for t, _, _ in tasks for s in seeds])
@@ -151,12 +152,7 @@ def summarise(episodes: List[Episode]) -> Dict[str, float]:
 def baseline_scores(tasks, env_kwargs: dict, seeds: Sequence[int]) -> Dict[str, Dict]:
     """RO's and RP's scores on ``tasks`` x ``seeds`` (computed once per code, tasks and
     settings: :mod:`training.memo`)."""
-    from .memo import file_digest, remembered
-
     def compute():
-        import baselines
-        from planexec_env.envs import DispatchEnv
-
         env = DispatchEnv(tasks, **dict(env_kwargs, repair_when="always", symbolic_info=True))
         out = {}
         for name in ("ro", "rp"):
@@ -216,8 +212,6 @@ def _callbacks(config: TrainConfig, out: Path, validation, env_kwargs, baseline)
 
     class Progress(BaseCallback):
         def _on_training_start(self) -> None:
-            from tqdm import tqdm
-
             self.bar = tqdm(total=config.timesteps, unit="step", disable=not config.progress,
                             dynamic_ncols=True)
 
@@ -241,8 +235,6 @@ def train(config: TrainConfig, callbacks: Sequence = ()):
     from sb3_contrib import MaskablePPO
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    from .tasks import suite_layout, training_pool
-
     if config.n_envs > 1:  # the env processes need the cores more than a small MLP does
         torch.set_num_threads(1)
 
@@ -263,7 +255,7 @@ def train(config: TrainConfig, callbacks: Sequence = ()):
     (out / "config.json").write_text(json.dumps(saved, indent=2, default=str))
 
     if config.multi_agent:
-        from .multiagent import SharedPolicyVecEnv
+        from .multiagent import SharedPolicyVecEnv  # imports SB3
 
         venv = SharedPolicyVecEnv(pool, env_kwargs, n_envs=config.n_envs, seed=config.seed)
     else:
@@ -325,8 +317,6 @@ def imitate(config: TrainConfig, model, pool, validation, env_kwargs: dict, base
     """The BC phase: RO's demonstrations on the training pool (cached), cloned into
     ``model``, DAgger rounds if asked, the cloned model on the validation pool (an
     ``eval.csv`` row at 0 timesteps); ``bc.csv`` holds the epochs. Returns the summary."""
-    from .imitation import behaviour_clone, cached_demonstrations, collect_demonstrations
-
     began = time.perf_counter()
     gamma = float(config.ppo.get("gamma", 0.99))
     per_task = -(-config.bc_episodes // len(pool))
@@ -367,8 +357,6 @@ def imitate(config: TrainConfig, model, pool, validation, env_kwargs: dict, base
 
 
 def _scales() -> Dict[str, float]:
-    from planexec_env.envs.observation import ObservationLayout
-
     fields = ObservationLayout.__dataclass_fields__
     return {k: fields[k].default for k in ("time_scale", "value_scale")}
 

@@ -21,6 +21,7 @@ included). A plan counts only if it reaches the goal in simulation from the chan
 
 from __future__ import annotations
 
+import json
 import statistics
 import time
 from dataclasses import dataclass
@@ -34,11 +35,14 @@ from planexec_env.planning import make_planner, plan_task
 from planexec_env.planning.schedule import ground_steps
 from planexec_env.task import load_task
 from planexec_env.task.model import Task
+from planexec_env.task.sas import regressed_plan
 from planexec_env.plans.retiming import retime
 from planexec_env.task.sequential import reaches_goal, sequential_view, simulate
 from planexec_env.task.writer import problem_text
 
-from baselines.repair_tree import MAX_DEPTH, MAX_LENGTH
+import baselines.repair_tree as rt
+from baselines.repair_tree import (MAX_DEPTH, MAX_LENGTH, EstimationModel, ReactiveMonitor,
+                                   build_tree, multi_valued, reused, window_features)
 
 from .runs import read_rows, sweep
 
@@ -86,9 +90,6 @@ def training_samples(items: Sequence[Instance], per_instance: int = 16,
                      ) -> List[Tuple[Tuple[float, ...], int, float]]:
     """Random windows ``(l, d)`` of each instance's plan, their trees built (Algorithm 1):
     ``(x1..x7, nodes, seconds)`` per complete tree."""
-    from baselines.repair_tree import build_tree, multi_valued, window_features
-    from planexec_env.task.sas import regressed_plan
-
     rng = np.random.default_rng(seed)
     samples = []
     for item in items:
@@ -108,8 +109,6 @@ def training_samples(items: Sequence[Instance], per_instance: int = 16,
 
 
 def fit_model(items: Sequence[Instance], **kwargs):
-    from baselines.repair_tree import EstimationModel
-
     return EstimationModel.fit(training_samples(items, **kwargs))
 
 
@@ -117,8 +116,6 @@ def fit_model(items: Sequence[Instance], **kwargs):
 
 def first_trees(item: Instance, model, latency: float = 1.0, count: int = 3) -> dict:
     """The first ``count`` repairing structures of the anytime loop for one instance."""
-    from baselines.repair_tree import ReactiveMonitor
-
     monitor = ReactiveMonitor(item.task, item.plan, latency, model)
     for _ in range(count):
         if monitor.build_next() is None:
@@ -205,9 +202,6 @@ def _apply(task: Task, props: int, change) -> Optional[int]:
 def failure_cases(item: Instance, window: int, seed: int = 0) -> List[FailureCase]:
     """Every applicable failure of each of the first ``window`` actions, kept when plan
     monitoring sees it (the failing action's regressed state no longer holds)."""
-    from baselines.repair_tree import multi_valued
-    from planexec_env.task.sas import regressed_plan
-
     mv = multi_valued(item.task)
     regressed = regressed_plan(mv, item.plan)
     rng = np.random.default_rng([seed, len(item.plan)])
@@ -227,8 +221,6 @@ def failure_cases(item: Instance, window: int, seed: int = 0) -> List[FailureCas
 def run_failure(case: FailureCase, system: str, items: Dict[str, Instance], trees: Dict,
                 time_limit: float = 30.0) -> dict:
     """One system on one failure: found, plan length, actions reused, time (ms)."""
-    from baselines.repair_tree import ReactiveMonitor, reused
-
     item = items[case.instance]
     task = item.task
     props = _apply(task, _state_before(task, item.plan, case.position), case.change)
@@ -338,10 +330,6 @@ def repair_tree_command(*, out: Union[str, Path] = "results/repair_tree", fit: b
     trees of this machine (saved as the user's model and in ``out``; with ``ship`` also over
     the packaged one); then paper 003's ``tables`` (2: the first trees, 3: repairs, Tables
     3-4; resuming the rows already in ``out``), written to ``out/tables.md`` and printed."""
-    import json
-
-    import baselines.repair_tree as rt
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if fit:

@@ -11,6 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional, Sequence, Union
 
+from gymnasium.envs.registration import register, registry
+
 from .delivery import DeliveryEnv, delivery_kwargs
 from .dispatch import DispatchEnv, PDDLDispatchEnv, RewardConfig, SymbolicView
 
@@ -55,8 +57,6 @@ def register_envs() -> None:
     """Registers ``planexec/Delivery-v0`` and ``planexec/Dispatch-v0`` with gymnasium
     (class entry points, gymnasium's passive env checker on) and ``planexec/Delivery-v0``
     with PettingZoo (parallel: the class; AEC: PettingZoo's conversion of it)."""
-    from gymnasium.envs.registration import register, registry
-
     if DELIVERY_ID not in registry:
         register(id=DELIVERY_ID, entry_point="planexec_env.envs.delivery:DeliveryEnv")
     if DISPATCH_ID not in registry:

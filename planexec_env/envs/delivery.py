@@ -3,9 +3,12 @@ its generator), and the resolution of those arguments into DispatchEnv's."""
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 from typing import Optional, Sequence, Union
 
+from ..domains.delivery import DOMAIN_FILE, generate, resolve_stochastic
+from ..domains.delivery.suite import load_suite
 from .dispatch import DispatchEnv
 
 
@@ -13,15 +16,10 @@ def delivery_kwargs(suite: Optional[str] = "paper",
                     task: Union[None, str, Sequence[str]] = None,
                     generator: Optional[dict] = None, stochastic="default", **kwargs) -> dict:
     """DispatchEnv arguments for the Robot Delivery domain (see :class:`DeliveryEnv`)."""
-    from ..domains.delivery import DOMAIN_FILE, generate, resolve_stochastic
-    from ..domains.delivery.suite import load_suite
-
     stochastic = resolve_stochastic(stochastic)
     tasks = None
     gen = None
     if generator is not None:
-        import tempfile
-
         folder = Path(tempfile.mkdtemp(prefix="planexec-generated-"))
         params = dict(generator)
 

@@ -52,7 +52,7 @@ def layout_positions(task):
 
 
 def render_rgb(env) -> np.ndarray:
-    import matplotlib
+    import matplotlib  # loads on the first rgb_array frame: import planexec_env never needs it
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -28,6 +28,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from . import DELIVERY_ID
+from .parallel import DispatchParallelEnv, parallel_env
 
 ENV_NAME = DELIVERY_ID
 """The RLlib env name :func:`register` uses: ``planexec/Delivery-v0``."""
@@ -103,15 +104,13 @@ class RLlibObservations(ParallelEnv):
 def rllib_observations(**kwargs) -> RLlibObservations:
     """``parallel_env(**kwargs)`` (or ``DispatchParallelEnv(**kwargs)`` when ``tasks`` is
     given) with RLlib's observation layout (no Ray needed)."""
-    from .parallel import DispatchParallelEnv, parallel_env
-
     env = DispatchParallelEnv(**kwargs) if "tasks" in kwargs else parallel_env(**kwargs)
     return RLlibObservations(env)
 
 
 def rllib_env(env_config: dict):
     """The RLlib MultiAgentEnv: ``ParallelPettingZooEnv`` over :func:`rllib_observations`."""
-    try:
+    try:  # Ray is optional (planexec[rllib]) and loads only here and in register()
         from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
     except ImportError:
         raise RuntimeError("the RLlib adapter needs Ray RLlib: pip install 'planexec[rllib]'"

@@ -13,9 +13,11 @@ import json
 import math
 import os
 import warnings
+from dataclasses import replace
 from pathlib import Path
 from typing import Dict, Optional
 
+from ..task.loader import cache_dir
 from .result import PlannerResult, PlanStatus
 
 _CACHEABLE = (PlanStatus.SOLVED, PlanStatus.UNSOLVABLE)
@@ -47,7 +49,6 @@ class PlanCache:
     def put(self, key: str, result: PlannerResult) -> None:
         if result.status not in _CACHEABLE or result.clock_limited:
             return
-        from dataclasses import replace
 
         self._memory[key] = replace(result, cached=True)
         if self.folder is None:
@@ -92,8 +93,6 @@ def default_cache() -> PlanCache:
     """The process-wide cache under ``cache_dir()/plans`` (``PLANEXEC_PLAN_CACHE=0``: memory)."""
     global _DEFAULT
     if _DEFAULT is None:
-        from ..task.loader import cache_dir
-
         on_disk = os.environ.get("PLANEXEC_PLAN_CACHE", "1") != "0"
         _DEFAULT = PlanCache(cache_dir() / "plans" if on_disk else None)
     return _DEFAULT

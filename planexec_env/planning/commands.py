@@ -14,14 +14,14 @@ from typing import Union
 
 from . import plan_task
 from .validate import validate
+from ..domains.delivery.suite import load_suite
+from ..task import load_task
 
 
 def plan_command(domain: Union[str, Path], problem: Union[str, Path], *, planner: str = "best",
                  time_limit: float = 30.0, use_cache: bool = True) -> int:
     """``planexec plan``: plans the task of ``domain`` and ``problem``, prints the task's
     size, the planner's time and makespan, the plan and whether it validates."""
-    from planexec_env.task import load_task
-
     task = load_task(domain, problem)
     result = plan_task(task, planner, time_limit, use_cache=use_cache)
     if not result.solved or result.plan is None:  # (a SOLVED result has a plan)
@@ -43,8 +43,6 @@ def suite_command(*, planner: str = "best", time_limit: float = 30.0,
                   use_cache: bool = True) -> int:
     """``planexec suite``: plans and validates every task of the paper suite, one line per
     task; 1 if any task is unsolved or its plan invalid."""
-    from planexec_env.domains.delivery.suite import load_suite
-
     failures = 0
     print(f"{'task':<24} {'actions':>7} {'plan':>5} {'makespan':>9} {'time s':>7}  valid")
     for entry in load_suite():

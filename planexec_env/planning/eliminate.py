@@ -14,6 +14,8 @@ from __future__ import annotations
 from typing import Callable, Iterator, Sequence, Tuple
 
 from ..task.model import Task
+from ..plans.graph import INSTANT, START, build_plan_graph
+from ..plans.stn import STN
 from ..plans.time_triggered import PlanStep, TimeTriggeredPlan, round_time
 
 Valid = Callable[[TimeTriggeredPlan], bool]
@@ -61,9 +63,6 @@ def earliest_schedule(task: Task, plan: TimeTriggeredPlan, epsilon: float = 0.00
     interference and duration edges, TIL windows; :mod:`planexec_env.plans.graph`): the
     same order of every pair of interfering or supporting happenings, mutex happenings
     ``epsilon`` apart, no step later than before. Durations are kept."""
-    from ..plans.graph import START, INSTANT, build_plan_graph
-    from ..plans.stn import STN
-
     if not plan.steps:
         return plan
     graph = build_plan_graph(task, plan, epsilon)

@@ -14,6 +14,7 @@ codes give the status (https://www.fast-downward.org/latest/documentation/exit-c
 
 from __future__ import annotations
 
+import importlib.resources
 import math
 import os
 import re
@@ -37,8 +38,6 @@ _INPUT_ERROR = {31, 33, 36}
 
 def fd_driver() -> str:
     """Path of the ``fast-downward.py`` driver shipped in the up-fast-downward wheel."""
-    import importlib.resources
-
     try:
         path = importlib.resources.files("up_fast_downward") / "downward" / "fast-downward.py"
     except ModuleNotFoundError:

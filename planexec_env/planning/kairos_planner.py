@@ -15,6 +15,7 @@ machine's speed) and is never cached.
 
 from __future__ import annotations
 
+import threading
 import time
 from typing import Any, Dict, Optional, Sequence, Tuple, Union, cast
 
@@ -70,8 +71,6 @@ def _run_preset(kairos, problem, opts, limit: int, max_factor: int = 0,
     it when a phase beyond that factor begins, and ``max_goal_limits`` > 0 when that many of
     its per-goal searches have reached their expansion limits (deterministic too: both end on
     Kairos' own expansion limits)."""
-    import threading
-
     goal_limits = [0]
     counted = [0]
     over = threading.Event()
@@ -123,7 +122,7 @@ def _run_preset(kairos, problem, opts, limit: int, max_factor: int = 0,
 
 def _solve_in_child(domain_text: str, problem_text: str, options: Dict) -> Dict:
     """Runs in the worker process: plain data in, plain data out."""
-    import kairos
+    import kairos  # in the worker process only: the parent never loads the native planner
 
     try:
         domain = kairos.parse_domain(domain_text, "domain.pddl")

@@ -12,6 +12,7 @@ CRASH result with LPG's output, never an exception.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
 import stat
@@ -21,12 +22,11 @@ from typing import Dict, List, Optional, TypedDict
 from .external import run_killable, task_files
 from ..plans.time_triggered import TimeTriggeredPlan
 from .result import PlannerResult, PlanStatus, ResultFields
+from ..task.loader import cache_dir
 
 
 def lpg_binary() -> str:
     """Path of an executable LPG-td binary (the wheel installs it without the x bit)."""
-    import importlib.util
-
     spec = importlib.util.find_spec("up_lpg")
     if spec is None or spec.origin is None:
         raise RuntimeError("up-lpg is not installed: pip install up-lpg")
@@ -39,8 +39,6 @@ def lpg_binary() -> str:
         path.chmod(path.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
         return str(path)
     except OSError:  # read-only site-packages: use a private executable copy
-        from ..task.loader import cache_dir
-
         copy = cache_dir() / "bin" / "lpg"
         copy.parent.mkdir(parents=True, exist_ok=True)
         if not copy.exists():

@@ -30,8 +30,9 @@ from .kairos_planner import KairosPlanner
 from .lpg_planner import bounded_lpg
 from ..plans.time_triggered import TimeTriggeredPlan
 from .result import Planner, PlannerResult, PlanStatus
-from .schedule import DEFAULT_EPSILON
-from .validate import check_texts
+from .eliminate import eliminate_actions, shorten
+from .schedule import DEFAULT_EPSILON, separate
+from .validate import check_texts, validate_texts
 
 
 def _checked(member, result: PlannerResult, domain_text: str, problem_text: str,
@@ -111,8 +112,6 @@ class PortfolioPlanner:
             result = _checked(member, answer, domain_text, problem_text, eps)
             clock |= bool(result.clock_limited)
             if result.solved and result.plan is not None and self.eliminate:
-                from .eliminate import eliminate_actions
-
                 result = replace(result, plan=eliminate_actions(
                     result.plan, lambda plan: bool(check_texts(domain_text, problem_text, plan,
                                                                eps)), pairs=False))
@@ -207,9 +206,6 @@ class BestPlanner:
         validator, else the plan is kept as it was."""
         if not (self.eliminate and result.solved) or result.plan is None:
             return result  # (a SOLVED result has a plan)
-        from .eliminate import shorten
-        from .schedule import separate
-        from .validate import validate_texts
 
         began = time.perf_counter()
         domain, problem = task.domain_pddl, task.problem_pddl

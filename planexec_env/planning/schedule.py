@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from typing import Dict, List, Tuple, cast
 
-from ..task.model import GroundAction, SnapAction, Task, derived
+from ..task.expressions import fluents_of
+from ..task.model import GroundAction, SnapAction, Task, bitset, derived
 from ..plans.time_triggered import PlanStep, TimeTriggeredPlan, round_time
 
 DEFAULT_EPSILON = 0.001
@@ -39,9 +40,6 @@ class Footprint:
         return out
 
     def __init__(self, action: GroundAction, snap: SnapAction):
-        from ..task.expressions import fluents_of
-        from ..task.model import bitset
-
         self.pos = snap.pre_pos_bits | bitset(action.inv_pos)
         self.neg = snap.pre_neg_bits | bitset(action.inv_neg)
         read = set(snap.fluents_read())

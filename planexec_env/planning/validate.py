@@ -10,6 +10,7 @@ from fractions import Fraction
 from ..task.loader import up_problem
 from ..task.model import Task
 from ..plans.time_triggered import TimeTriggeredPlan
+from .schedule import ground_steps
 
 
 @dataclass(frozen=True)
@@ -26,6 +27,8 @@ def _fraction(x: float) -> Fraction:
 
 
 def to_up_plan(problem, plan: TimeTriggeredPlan):
+    # unified-planning's model (0.4 s) and kairos load on first use: import planexec_env
+    # needs neither
     import unified_planning.plans as upp
 
     em = problem.environment.expression_manager
@@ -40,9 +43,6 @@ def to_up_plan(problem, plan: TimeTriggeredPlan):
 
 def validate(task: Task, plan: TimeTriggeredPlan) -> Validation:
     """Whether ``plan`` solves ``task``, by unified-planning's TimeTriggeredPlanValidator."""
-
-    from .schedule import ground_steps
-
     try:
         ground_steps(task, plan)
     except KeyError as e:

@@ -14,10 +14,12 @@ stdout cannot corrupt the channel.
 
 from __future__ import annotations
 
+import ctypes
 import importlib
 import os
 import pickle
 import select
+import signal
 import struct
 import subprocess
 import sys
@@ -68,9 +70,6 @@ def _die_with_parent(parent: int) -> None:
     follows the parent's thread that started the worker: a worker started from a thread that
     ends is restarted at the next call."""
     if sys.platform.startswith("linux"):
-        import ctypes
-        import signal
-
         try:
             ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
         except (OSError, AttributeError):

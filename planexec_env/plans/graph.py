@@ -171,7 +171,7 @@ class PlanGraph:
 
     def to_networkx(self):
         """A networkx MultiDiGraph: node attrs name/kind/time, edge attrs lb/ub/label."""
-        import networkx as nx
+        import networkx as nx  # 0.25 s to import, for this export only
 
         g = nx.MultiDiGraph()
         for n in range(self.num_nodes):

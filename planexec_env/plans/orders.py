@@ -48,13 +48,14 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Sequence, Tuple, cast
 
 import numpy as np
 from numba import njit
 
-from ..task.expressions import holds
+from ..task.expressions import fluents_of, holds
 from ..task.model import bits_of as _bits_of
 from .graph import END, START, PlanGraph
 from .stn import floyd_warshall, weight_matrix
@@ -132,7 +133,6 @@ class OrderProblem:
                 self.prop_watchers[i] = self.prop_watchers.get(i, 0) | (1 << a)
         self.fluent_watchers = {}
         self.writes = [()] * n
-        from ..task.expressions import fluents_of
         for a in range(1, n):
             for cmp, left, right in self.num_pre[a]:
                 for f in fluents_of(left) | fluents_of(right):
@@ -1481,8 +1481,6 @@ def generate_plans(problem: OrderProblem, state: OrderState, *, cap: Optional[in
     ``cap`` stops the enumeration after that many orders, ``max_seconds`` after that much
     time; ``complete`` is then False.
     """
-    import time
-
     stop_at = None if max_seconds is None else time.perf_counter() + max_seconds
     search = OrderSearch(problem, state, threshold, psi, goal_uses_rho, order_epsilon, skip)
     orders: List[Order] = []
@@ -1595,8 +1593,6 @@ def best_order(problem: OrderProblem, state: OrderState, *, threshold: float = 0
     mean that a decision the ``max_expansions`` bound used to stop may now finish (with the
     answer an unbounded search gives).
     """
-    import time
-
     stop_at = None if max_seconds is None else time.perf_counter() + max_seconds
     search = OrderSearch(problem, state, threshold, psi, goal_uses_rho, order_epsilon, skip,
                          lookahead)

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..planning import PlanCache, PlannerResult, PlanStatus, TimeTriggeredPlan, make_planner
 from ..planning.schedule import separate
-from ..planning.validate import check_texts
+from ..planning.validate import check_texts, validate_texts
 from ..plans.graph import PlanContext
 from ..task.model import Task
 from ..task.reachability import unreachable_goals
@@ -140,8 +140,6 @@ class PlannerRepairer:
         """``result``, marked failed when ``validate_plans`` is on and unified-planning's
         validator rejects its plan for the texts."""
         if result.solved and self.validate_plans:
-            from ..planning.validate import validate_texts
-
             # a solved result has its plan
             check = validate_texts(domain_text, problem_text, cast(TimeTriggeredPlan, result.plan))
             if not check:

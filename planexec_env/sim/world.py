@@ -30,7 +30,7 @@ from typing import Dict, List, NamedTuple, Optional
 import numpy as np
 
 from ..task.expressions import holds
-from ..task.model import Task, bitset
+from ..task.model import Task, TimedLiteral, bitset
 from .ground import GroundModel
 
 
@@ -149,8 +149,6 @@ class World:
     def schedule_til(self, time: float, prop: int, value: bool) -> None:
         """A timed literal that becomes known during the episode (a machine to be fixed at a
         known time, paper 001's experiments); it happens at ``time`` like the task's own."""
-        from ..task.model import TimedLiteral
-
         if time < self.time:
             raise ValueError(f"cannot schedule a TIL at {time} before now ({self.time})")
         til = TimedLiteral(float(time), int(prop), bool(value))

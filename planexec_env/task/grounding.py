@@ -19,12 +19,13 @@ Resolved here, where PDDL leaves a choice to the implementation:
 from __future__ import annotations
 
 import math
+import re
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from ..errors import PDDLUnsupportedError
-from .expressions import Expr, const, is_const, simplify
+from .expressions import Expr, const, holds, is_const, simplify
 from .model import GroundAction, NumericEffect, SnapAction, Task, TimedLiteral, index_array
 
 
@@ -148,7 +149,6 @@ class _Grounder:
                 cmp = {"<=": ">", "<": ">="}[cmp]
             left, right = self.numeric(node.arg(0), binding), self.numeric(node.arg(1), binding)
             if is_const(left) and is_const(right):
-                from .expressions import holds
                 return [] if holds((cmp, left, right), ()) else None
             return [("num", (cmp, left, right))]
         raise _Unsupported(f"condition {node} (only conjunctions of literals and numeric "
@@ -212,6 +212,8 @@ def compile_problem(problem, *, domain_file: str = "", problem_file: str = "",
                     domain_pddl: str = "", problem_pddl: str = "",
                     dynamic: Iterable[str] = ()) -> Task:
     """Grounds and compiles a unified-planning Problem into a Task."""
+    # unified-planning's model (0.4 s) loads with the first compile: import planexec_env
+    # and a cached task never need it
     import unified_planning.model as upm
 
     g = _Grounder(problem, dynamic, domain_file)
@@ -392,7 +394,5 @@ def _metric(g: _Grounder, problem):
 
 
 def _domain_name(domain_pddl: str) -> str:
-    import re
-
     match = re.search(r"\(\s*domain\s+([^\s()]+)", domain_pddl, re.IGNORECASE)
     return match.group(1).lower() if match else ""

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Dict, Iterable, Optional, Tuple, Union
 
 from ..errors import PDDLError, PDDLSyntaxError, PDDLUnknownSymbolError, PDDLUnsupportedError
+from .grounding import compile_problem
 from .model import Task
 from .store import FORMAT_VERSION, TaskDecodeError, read_task, write_task
 
@@ -147,6 +148,7 @@ def up_problem(domain_text: str, problem_text: str):
 def _parse_texts(domain_text: str, problem_text: Optional[str]):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        # unified-planning (0.5 s) loads with the first parse: a cached task never needs it
         from unified_planning.io import PDDLReader
 
         return PDDLReader().parse_problem_string(
@@ -176,8 +178,6 @@ def parse_up_problem(domain_file: PathLike, problem_file: PathLike):
 def compile_files(domain_file: PathLike, problem_file: PathLike,
                   dynamic: Iterable[str] = ()) -> Task:
     """Parses and compiles without the cache."""
-    from .grounding import compile_problem
-
     problem, domain_text, problem_text = parse_up_problem(domain_file, problem_file)
     return compile_problem(problem, domain_file=str(domain_file), problem_file=str(problem_file),
                            domain_pddl=domain_text, problem_pddl=problem_text, dynamic=dynamic)

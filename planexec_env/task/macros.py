@@ -27,13 +27,15 @@ compositions read as the paper prints them; non-linear ones are kept as trees.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Dict, Optional, Sequence, Set, Tuple
 
 import numpy as np
 
-from .expressions import Comparison, Expr, Values, fluents_of, holds, simplify, substitute
+from .expressions import (Comparison, Expr, Values, fluents_of, holds, simplify, substitute,
+                          to_pddl)
 from .model import NumericEffect, Task, bits_of
+from .sequential import sequential_view
 
 CONST = -1   # the key of the constant term in a linear form
 
@@ -164,8 +166,6 @@ def _comparison(cmp: Comparison, env: Dict[int, Expr]) -> Comparison:
 
 def as_macro(task: Task, action: int) -> MacroAction:
     """The one-step macro of a ground action (its sequential view)."""
-    from .sequential import sequential_view
-
     s = sequential_view(task)[action]
     return MacroAction(task.actions[action].name, (action,), s.pre_pos_bits, s.pre_neg_bits,
                        tuple(_comparison(c, {}) for c in s.num_pre), s.add_bits,
@@ -239,15 +239,12 @@ def bind(macro: MacroAction, constant: Sequence[int], values: Sequence[float]
                 return None
             continue
         kept.append(c)
-    from dataclasses import replace
 
     return replace(macro, num_pre=tuple(kept))
 
 
 def describe(macro: MacroAction, task: Task) -> str:
     """Human-readable summary (for messages and the README's examples)."""
-    from .expressions import to_pddl
-
     names = task.fluents
     pre = [task.propositions[i] for i in bits_of(macro.pre_pos)]
     pre += [f"(not {task.propositions[i]})" for i in bits_of(macro.pre_neg)]

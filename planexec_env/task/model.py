@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Dict, List, Optional, Sequence, Set, Tuple
 
 import numpy as np
 
-from .expressions import Comparison, Expr, Values, holds
+from .expressions import Comparison, Expr, Values, evaluate, fluents_of, holds
 
 INDEX_DTYPE = np.int32
 
@@ -60,8 +60,6 @@ class NumericEffect:
     expr: Expr
 
     def apply(self, old: float, values: Values) -> float:
-        from .expressions import evaluate
-
         amount = evaluate(self.expr, values)
         if self.kind == "assign":
             return amount
@@ -117,8 +115,6 @@ class SnapAction:
         return new
 
     def fluents_read(self) -> frozenset:
-        from .expressions import fluents_of
-
         read: Set[int] = set()
         for cmp, left, right in self.num_pre:
             read |= fluents_of(left) | fluents_of(right)
@@ -160,7 +156,6 @@ class GroundAction:
         """The duration interval in a state (the static interval when there is one)."""
         if self.duration is not None:
             return self.duration
-        from .expressions import evaluate
 
         assert self.duration_exprs is not None  # set whenever duration is None
         lo, hi = self.duration_exprs

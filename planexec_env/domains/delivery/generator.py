@@ -11,7 +11,7 @@ a TIL that removes the location from the delivery destinations at that time.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
@@ -41,8 +41,6 @@ class DeliveryProblem:
 
     def with_deadlines(self, deadlines: Dict[str, float], name: Optional[str] = None
                        ) -> "DeliveryProblem":
-        from dataclasses import replace
-
         return replace(self, deadlines=dict(deadlines), name=name or self.name)
 
     def to_pddl(self) -> str:

@@ -18,7 +18,9 @@ from typing import cast
 
 import numpy as np
 
+from ...planning import KairosPlanner
 from ...plans.time_triggered import TimeTriggeredPlan
+from ...task import load_task
 from . import DOMAIN_FILE, SUITE_DIR
 from .generator import generate
 
@@ -32,8 +34,6 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--budget", type=float, default=BUDGET_SECONDS)
     args = parser.parse_args(argv)
-    from ...planning import KairosPlanner
-    from ...task import load_task
 
     SUITE_DIR.mkdir(exist_ok=True)
     for old in SUITE_DIR.glob("*.pddl"):

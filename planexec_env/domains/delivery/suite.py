@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import List, Optional, Tuple
 
 from . import DOMAIN_FILE, SUITE_DIR
+from ...task import load_task
 
 
 @dataclass(frozen=True)
@@ -24,8 +25,6 @@ class SuiteEntry:
         return int(self.params["orders"])
 
     def task(self):
-        from ...task import load_task
-
         return load_task(DOMAIN_FILE, self.problem_file)
 
 
