@@ -2,12 +2,14 @@
 
     python benchmarks/train_pretrained.py [--out runs/pretrained] [--install]
 
-A :class:`~policies.graph_policy.PlanGraphPolicy` first clones RO on the generated training
-pool (never the paper suite, which stays held out), then MaskablePPO fine-tunes it with a
-reward that also charges every deadline that passes with the goal unmet. Prints the training
-budget (CPU seconds) and the validation rows; ``--install`` copies ``model.zip`` and
-``config.json`` into ``policies/pretrained/graph`` (what ``planexec eval --policies learned``
-loads).
+A :class:`~policies.graph_policy.PlanGraphPolicy` clones RO on the generated training pool
+(never the paper suite, which stays held out), RO's rare REPAIR rows weighted 8 in the loss.
+MaskablePPO fine-tuning (``--timesteps N``, with a reward that also charges every deadline
+that passes with the goal unmet) is off in the shipped recipe: on 2026-12-17, 20,480 steps
+after cloning lowered the suite's deadline coverage (see docs/learned.md). Prints the
+training budget (CPU seconds) and the validation rows; ``--install`` copies ``model.zip``
+and ``config.json`` into ``policies/pretrained/graph`` (what ``planexec eval --policies
+learned`` loads).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from pathlib import Path
 
 CONFIG = dict(
     policy="graph", pool_size=48, validation_size=8, bc_episodes=288, bc_epochs=10,
-    timesteps=20_480, eval_freq=5_120, checkpoint_freq=10**9, n_envs=1,
+    bc_repair_weight=8.0, timesteps=0, eval_freq=5_120, checkpoint_freq=10**9, n_envs=1,
     reward={"deadline": 5.0},
     ppo={"n_steps": 512, "batch_size": 128, "learning_rate": 1e-4, "gamma": 0.995,
          "ent_coef": 0.0, "n_epochs": 5},
@@ -38,11 +40,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/pretrained")
     parser.add_argument("--install", action="store_true")
+    parser.add_argument("--timesteps", type=int, default=CONFIG["timesteps"],
+                        help="MaskablePPO steps after cloning (the shipped model: 0)")
     args = parser.parse_args()
     from training.train import TrainConfig, train
 
     began, cpu = time.perf_counter(), cpu_seconds()
-    train(TrainConfig(out=args.out, progress=False, **CONFIG))
+    train(TrainConfig(out=args.out, progress=False, **dict(CONFIG, timesteps=args.timesteps)))
     wall, used = time.perf_counter() - began, cpu_seconds() - cpu
     out = Path(args.out)
     saved = json.loads((out / "config.json").read_text())

@@ -112,8 +112,9 @@ class PlanGraphExtractor(BaseFeaturesExtractor):
     :class:`PlanGraphPolicy`; ``features_dim`` is ``hidden_dim``, the graph embedding's).
 
     :param observation_space: DispatchEnv's Dict with ``max_edges > 0`` (``nodes``, ``clock``,
-        ``deadlines``, ``edges``, ``edge_attr``, ``owner``), optionally with the parallel env's
-        ``owned`` (and ``agent``, not read).
+        ``deadlines``, ``edges``, ``edge_attr``, ``owner``, and, read when present, ``rank``
+        and ``alarms``), optionally with the parallel env's ``owned`` (and ``agent``, not
+        read).
     :param num_schemas: the layout's number of action schemas (the owner one-hot's width is
         what is left of the node features, read per call).
     :param hidden_dim: the width of every embedding.
@@ -142,12 +143,18 @@ class PlanGraphExtractor(BaseFeaturesExtractor):
         if self.owned and "owned" not in observation_space.spaces:
             raise ValueError("owned=True, but the observation has no 'owned' key")
         self.num_schemas = num_schemas
-        node_in = _HEAD_COLUMNS + num_schemas + _TAIL_COLUMNS + int(self.owned)
+        # the expected-time rank and the alarms: read when the space has them (models saved
+        # before they were observed keep their architecture)
+        self.ranked = "rank" in observation_space.spaces
+        self.alarms = observation_space["alarms"].shape[-1] \
+            if "alarms" in observation_space.spaces else 0
+        node_in = (_HEAD_COLUMNS + num_schemas + _TAIL_COLUMNS + int(self.owned)
+                   + int(self.ranked))
         d = hidden_dim
         self.encoder = _mlp([node_in, d, d], activation_fn)
         self.rounds = nn.ModuleList(_Round(d, activation_fn) for _ in range(rounds))
         self.deadline = _mlp([1, d // 2, d // 2], activation_fn)
-        self.context = _mlp([3 + d, d, d], activation_fn)
+        self.context = _mlp([3 + self.alarms + d, d, d], activation_fn)
         pooled = 2 * d * (2 if self.owned else 1)
         self.readout = _mlp([pooled + d, d, d], activation_fn)
 
@@ -159,8 +166,9 @@ class PlanGraphExtractor(BaseFeaturesExtractor):
         robots = nodes.shape[-1] - _HEAD_COLUMNS - self.num_schemas - _TAIL_COLUMNS
         parts = [nodes[:, :_HEAD_COLUMNS + self.num_schemas],
                  nodes[:, _HEAD_COLUMNS + self.num_schemas + robots:]]
-        if self.owned:
-            parts.append(obs["owned"].reshape(-1, 1).index_select(0, g.flat))
+        for key, used in (("owned", self.owned), ("rank", self.ranked)):
+            if used:
+                parts.append(obs[key].reshape(-1, 1).index_select(0, g.flat))
         return th.cat(parts, dim=-1)
 
     @staticmethod
@@ -214,8 +222,10 @@ class PlanGraphExtractor(BaseFeaturesExtractor):
         nearest = th.where(deadlines >= 0, deadlines, th.full_like(deadlines, 10.0)).min(-1)
         count = th.log1p(known.sum(-1).to(deadlines.dtype))
         summary = self._pool(self.deadline(deadlines.unsqueeze(-1)), known)
-        return self.context(th.cat([obs["clock"].reshape(-1, 1), nearest.values.unsqueeze(-1),
-                                    count.unsqueeze(-1), summary], dim=-1))
+        parts = [obs["clock"].reshape(-1, 1), nearest.values.unsqueeze(-1), count.unsqueeze(-1)]
+        if self.alarms:
+            parts.append(obs["alarms"].reshape(-1, self.alarms))
+        return self.context(th.cat(parts + [summary], dim=-1))
 
     def forward(self, obs: Dict[str, th.Tensor]) -> Features:  # type: ignore[override]
         present = obs["nodes"][..., 0] > 0.5          # (B, N)
@@ -269,7 +279,8 @@ class PlanGraphPolicy(MaskableActorCriticPolicy):
 
     1. A shared MLP encodes each node's features: the ``nodes`` row without its owner one-hot
        (present, kind, status, failed before, schema one-hot, probability, slacks, duration,
-       mask; plus ``owned`` for the multi-agent env's per-agent observation).
+       mask), its ``rank`` by expected time, and ``owned`` for the multi-agent env's
+       per-agent observation.
     2. ``rounds`` rounds of message passing along the ``edges`` (padding rows dropped by the
        ``edge_attr`` present flag) in both directions: along an edge of relation ``r`` (its
        label and direction, six relations), the message ``W_r h_sender + U_r a``, ``a`` the
@@ -279,9 +290,10 @@ class PlanGraphPolicy(MaskableActorCriticPolicy):
        LayerNorm update the node. Nodes that are not present are dropped before the first
        layer (the network only computes on the present nodes).
     3. The graph embedding: an MLP of the masked mean and max of the node embeddings (and of
-       the agent's own nodes', with ``owned``) and a context of the clock and a
-       permutation-invariant summary of the ``deadlines`` (nearest one ahead, how many, and
-       the mean and max of a per-deadline MLP).
+       the agent's own nodes', with ``owned``) and a context of the clock, the ``alarms``
+       (the plan broke, a replanning trigger) and a permutation-invariant summary of the
+       ``deadlines`` (nearest one ahead, how many, and the mean and max of a per-deadline
+       MLP).
     4. One logit per node from its embedding and the graph embedding (an MLP with shared
        weights; nodes not present get -1e8), the WAIT and REPAIR logits from the graph
        embedding (an MLP); the value from the graph embedding (a layer, then SB3's

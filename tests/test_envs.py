@@ -291,6 +291,31 @@ def test_repair_when_needed_masks_repair_until_a_trigger():
         make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), repair_when="sometimes")
 
 
+def test_repair_when_needed_is_not_offered_again_in_the_state_a_repair_left():
+    """The repairer is deterministic: a second REPAIR in the state the first one left would
+    install the same plan (a learner that picks it loops until the step limit). With
+    ``repair_when="needed"`` it is masked there, unless nothing else is valid."""
+    model = StochasticModel(defaults=ActionModel(0.5, DurationModel()), source="test")
+    env = make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), stochastic=model,
+                            repair_when="needed", symbolic_info=False)
+    repairs = 0
+    for seed in range(10):
+        env.reset(seed=seed)
+        for _ in range(200):
+            mask = env.action_masks()
+            action = env.REPAIR if mask[env.REPAIR] else (
+                int(np.flatnonzero(mask)[0]))
+            _, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+            if action == env.REPAIR:
+                repairs += 1
+                after = env.action_masks()
+                others = np.count_nonzero(after[:env.REPAIR])
+                assert after[env.REPAIR] == (0 if others else 1)
+    assert repairs >= 5   # the check ran
+
+
 def test_wait_is_masked_when_it_could_only_end_the_episode():
     """At t=0 with nothing executing and no event or start time ahead, WAIT is not offered
     (it would end a solvable episode as a dead end); once an action runs, it is."""

@@ -1,6 +1,7 @@
-"""The plan-graph observation (``edges``, ``edge_attr``, ``owner``), the deadline reward and
-PlanGraphPolicy: permutation equivariance, two layouts with the same weights (resize), save
-and load, and a short MaskablePPO run that never picks a masked action."""
+"""The plan-graph observation (``edges``, ``edge_attr``, ``owner``, ``rank``, ``alarms``), the
+deadline reward and
+PlanGraphPolicy: permutation equivariance, two layouts with the same weights (resize),
+save and load, and a short MaskablePPO run that never picks a masked action."""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from sb3_contrib import MaskablePPO  # noqa: E402
 from policies.graph_policy import PlanGraphPolicy, resize  # noqa: E402
 
 OLD_KEYS = {"nodes", "beliefs", "fluents", "clock", "deadlines"}
+GRAPH_KEYS = {"edges", "edge_attr", "owner", "rank", "alarms"}
 
 
 def running_env(**kwargs) -> DispatchEnv:
@@ -72,7 +74,7 @@ def some_observations(env, steps=(0, 3, 7)):
 def test_edge_rows_are_the_plan_graph_edges(env):
     obs, _ = env.reset(seed=0)
     assert env.layout.max_edges == 128 and env.layout_kwargs()["max_edges"] == 128
-    assert set(obs) == OLD_KEYS | {"edges", "edge_attr", "owner"}
+    assert set(obs) == OLD_KEYS | GRAPH_KEYS
     assert env.observation_space.contains(obs)
     edges = env.executor.graph.edges
     k = len(edges)
@@ -91,7 +93,13 @@ def test_edge_rows_are_the_plan_graph_edges(env):
     assert {e.label for e in edges} == set(EDGE_LABELS)
     assert not obs["edges"][k:].any() and not attr[k:].any()   # padding is zero
     n = env.executor.graph.num_nodes
-    np.testing.assert_array_equal(obs["owner"][:n], env._owners)
+    # the owner: the robot that is the action's first argument, by its index in the task
+    robots = env.task.objects_of_type("robot")
+    g = env.executor.graph
+    owners = [-1] + [robots.index(env.task.actions[int(g.actions[i])].args[0])
+                     if env.task.actions[int(g.actions[i])].args[0] in robots else -1
+                     for i in range(1, n)]
+    np.testing.assert_array_equal(obs["owner"][:n], owners)
     np.testing.assert_array_equal(obs["owner"][n:], -1.0)
     # they change only with the plan: the same rows a few steps later
     for _ in range(3):
@@ -99,6 +107,54 @@ def test_edge_rows_are_the_plan_graph_edges(env):
     assert env.executor.graph.edges is edges
     for key in ("edges", "edge_attr", "owner"):
         np.testing.assert_array_equal(later[key], obs[key])
+
+
+def test_rank_orders_the_nodes_not_done_by_expected_time():
+    from baselines import make
+
+    env = running_env(stochastic=None)
+    ro = make("ro", env)
+    obs, info = env.reset(seed=0)
+    for _ in range(40):
+        ex, n = env.executor, env.executor.graph.num_nodes
+        rank = obs["rank"]
+        alive = ex.status[:n] != 2
+        # 1, 1/2, 1/3, ... over the nodes not done, 0 elsewhere (padding included)
+        np.testing.assert_allclose(np.sort(rank[:n][alive])[::-1],
+                                   1.0 / (1.0 + np.arange(alive.sum())), rtol=1e-6)
+        assert not rank[:n][~alive].any() and not rank[n:].any()
+        # by expected time: a node ranked above another is not expected later
+        expected = np.maximum(-ex.stn.d[:n, 0], ex.relative_now())
+        order = np.argsort(-rank[:n])[:alive.sum()]
+        assert (np.diff(expected[order]) >= -1e-9).all()
+        # without noise, RO follows the plan: what it dispatches is the first start by rank
+        action = ro.act(obs, info)
+        if action < env.WAIT:
+            starts = [i for i in order if env.action_masks()[i]]
+            assert action == starts[0]
+        np.testing.assert_array_equal(obs["alarms"], [0, 0, 0])   # nothing went wrong
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    assert info["success"]
+
+
+def test_alarms_show_the_triggers():
+    from planexec_env.envs.observation import ALARMS
+
+    env = running_env(stochastic=StochasticModel(defaults=ActionModel(failure_probability=0.5)))
+    for seed in range(20):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(60):
+            ex = env.executor
+            want = [not ex.stn.consistent, bool(ex.triggers), ex.has_recent_triggers]
+            np.testing.assert_array_equal(obs["alarms"], np.array(want, dtype=np.float32))
+            if obs["alarms"][ALARMS.index("triggered_recently")]:
+                return
+            obs, _, terminated, truncated, _ = env.step(first_valid(env))
+            if terminated or truncated:
+                break
+    pytest.fail("no trigger in 20 episodes of actions that fail half the time")
 
 
 def test_a_repaired_plan_gets_its_own_edge_rows():
@@ -210,6 +266,7 @@ def test_permutation_equivariance(env):
         p = {k: v.copy() for k, v in o.items()}
         p["nodes"] = o["nodes"][perm]
         p["owner"] = o["owner"][perm]
+        p["rank"] = o["rank"][perm]
         p["edges"] = inverse[o["edges"].astype(int)].astype(np.float32)[rows]
         p["edge_attr"] = o["edge_attr"][rows]
         permuted.append(p)
@@ -308,7 +365,7 @@ def test_one_network_serves_the_agents_of_the_parallel_env():
     space = penv.observation_space(agent)["observation"]
     torch.manual_seed(0)
     policy = PlanGraphPolicy(space, penv.action_space(agent), lambda _: 3e-4,
-                             num_schemas=len(penv._env.layout.schemas))
+                             num_schemas=len(penv.dispatch_env.layout.schemas))
     assert policy.features_extractor.owned   # detected from the space
     observations, _ = penv.reset(seed=0)
     for _ in range(5):

@@ -98,6 +98,12 @@ def test_behaviour_cloning_fits_the_teacher(setting, demos):
     assert behaviour_clone(twin, demos, epochs=8, batch_size=64, lr=1e-3, seed=0) == history
 
 
+def test_repair_weight_must_be_positive(setting, demos):
+    pool, env_kwargs = setting
+    with pytest.raises(ValueError, match="repair_weight"):
+        behaviour_clone(_model(pool, env_kwargs), demos, epochs=1, repair_weight=0.0)
+
+
 def test_behaviour_cloning_serves_the_plan_graph_policy(setting, demos):
     from sb3_contrib import MaskablePPO
     from stable_baselines3.common.vec_env import DummyVecEnv

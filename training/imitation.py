@@ -403,13 +403,15 @@ def cached_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teacher
 def behaviour_clone(model, dataset: Demonstrations, epochs: int = 10, batch_size: int = 256,
                     lr: float = 1e-3, *, value_coef: float = 0.5, fit_value: bool = True,
                     ent_coef: float = 0.0, max_grad_norm: Optional[float] = None,
-                    seed: int = 0, progress: bool = False) -> List[Dict[str, float]]:
+                    repair_weight: float = 1.0, seed: int = 0,
+                    progress: bool = False) -> List[Dict[str, float]]:
     """Supervised cloning of ``dataset``'s labels into ``model.policy`` (any sb3-contrib
     MaskableActorCriticPolicy: only ``evaluate_actions`` and ``get_distribution`` are used).
 
     Each epoch minimises ``-log pi(label | obs, mask)`` over shuffled minibatches of the valid
-    rows (Adam, its own optimizer: PPO's is untouched), plus ``value_coef`` times the squared
-    error of the value head to the teacher's discounted returns when ``fit_value`` (so that
+    rows (a mean weighted 1 per row, ``repair_weight`` for a row whose label is REPAIR, the
+    last action; Adam, its own optimizer: PPO's is untouched), plus ``value_coef`` times the
+    squared error of the value head to the teacher's discounted returns when ``fit_value`` (so that
     PPO fine-tuning starts from a critic of the cloned behaviour), minus ``ent_coef`` times the
     entropy. Returns one dict per epoch: ``loss``, ``policy_loss``, ``value_loss`` (minibatch
     means over the epoch), ``accuracy``: after the epoch, the share of valid rows whose
@@ -418,8 +420,9 @@ def behaviour_clone(model, dataset: Demonstrations, epochs: int = 10, batch_size
     the mask alone does not decide; NaN if there is none)."""
     import torch as th  # torch (2.5 s) loads with the first cloning, not with this module
 
-    if epochs < 0 or batch_size < 1 or not lr > 0:
-        raise ValueError("epochs >= 0, batch_size >= 1 and lr > 0 are needed")
+    if epochs < 0 or batch_size < 1 or not lr > 0 or not repair_weight > 0:
+        raise ValueError("epochs >= 0, batch_size >= 1, lr > 0 and repair_weight > 0 are "
+                         "needed")
     policy = model.policy
     device = policy.device
     keep = np.flatnonzero(dataset.valid)
@@ -431,6 +434,9 @@ def behaviour_clone(model, dataset: Demonstrations, epochs: int = 10, batch_size
     masks = th.as_tensor(dataset.masks[keep], device=device)
     actions = th.as_tensor(dataset.actions[keep], device=device)
     returns = th.as_tensor(dataset.returns[keep], dtype=th.float32, device=device)
+    weights = th.where(actions == dataset.masks.shape[1] - 1,
+                       th.tensor(float(repair_weight), device=device),
+                       th.tensor(1.0, device=device))
     optimizer = th.optim.Adam(policy.parameters(), lr=lr)
     n = keep.size
     history = []
@@ -444,7 +450,8 @@ def behaviour_clone(model, dataset: Demonstrations, epochs: int = 10, batch_size
             batch = {k: v[idx] for k, v in obs.items()}
             values, log_prob, entropy = policy.evaluate_actions(batch, actions[idx],
                                                                 action_masks=masks[idx])
-            policy_loss = -log_prob.mean()
+            w = weights[idx]
+            policy_loss = -(w * log_prob).sum() / w.sum()
             value_loss = th.mean((values.flatten() - returns[idx]) ** 2)
             loss = policy_loss + (value_coef * value_loss if fit_value else 0.0)
             if ent_coef and entropy is not None:

@@ -79,6 +79,8 @@ class TrainConfig:
     bc_lr: float = 1e-3
     bc_value_coef: float = 0.5      # the critic fitted to RO's discounted returns (0: not)
     bc_dagger_rounds: int = 0       # DAgger rounds after cloning, bc_episodes each
+    bc_repair_weight: float = 1.0   # the loss weight of RO's REPAIR rows (rare, and costly
+                                    # to miss: a learner that never repairs waits instead)
 
 
 def _env_kwargs(config: TrainConfig, layout: dict) -> dict:
@@ -89,10 +91,10 @@ def _env_kwargs(config: TrainConfig, layout: dict) -> dict:
 
 def make_env(tasks, env_kwargs: dict, seed: int, monitor: Optional[str] = None):
     """One training env (a Monitor-wrapped DispatchEnv), seeded."""
-    from stable_baselines3.common.monitor import Monitor
-
     # torch, SB3 and sb3-contrib (2.5 s), tensorboard and matplotlib load where training or
     # plotting starts, not with this module
+    from stable_baselines3.common.monitor import Monitor
+
     env = DispatchEnv(tasks, **env_kwargs)
     env.reset(seed=seed)
     return Monitor(env, filename=monitor)
@@ -326,7 +328,7 @@ def imitate(config: TrainConfig, model, pool, validation, env_kwargs: dict, base
                                   progress=config.progress)
     clone = dict(epochs=config.bc_epochs, batch_size=config.bc_batch_size, lr=config.bc_lr,
                  value_coef=config.bc_value_coef, fit_value=config.bc_value_coef > 0,
-                 seed=config.seed)
+                 repair_weight=config.bc_repair_weight, seed=config.seed)
     history = [dict(row, round=0) for row in behaviour_clone(model, demos, **clone)]
     rounds = [demos.stats]
     for r in range(1, config.bc_dagger_rounds + 1):
@@ -362,7 +364,8 @@ def _scales() -> Dict[str, float]:
 
 
 def plot_curves(out: Path) -> None:
-    """curves.png: validation success and replans against training steps, RO/RP as lines."""
+    """curves.png: validation success and replans against training steps, RO/RP as lines,
+    and, after cloning (``bc.csv``), the cloning accuracy per epoch."""
     path = out / "eval.csv"
     if not path.exists():
         return
@@ -370,16 +373,21 @@ def plot_curves(out: Path) -> None:
         rows = list(csv.DictReader(f))
     if not rows:
         return
+    clone_rows = []
+    if (out / "bc.csv").exists():
+        with open(out / "bc.csv") as f:
+            clone_rows = list(csv.DictReader(f))
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     steps = [int(r["timesteps"]) for r in rows]
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    panels = 3 if clone_rows else 2
+    fig, axes = plt.subplots(1, panels, figsize=(5 * panels, 3.6))
     for ax, key, title in ((axes[0], "success", "validation success rate"),
                            (axes[1], "replans", "replans per successful episode")):
-        ax.plot(steps, [float(r[key]) for r in rows], marker="o", label="MaskablePPO")
+        ax.plot(steps, [float(r[key]) for r in rows], marker="o", label="learned")
         for base, style in (("ro", "--"), ("rp", ":")):
             ax.axhline(float(rows[0][f"{base}_{key}"]), linestyle=style, color="k",
                        label=base.upper())
@@ -387,6 +395,13 @@ def plot_curves(out: Path) -> None:
         ax.set_title(title, fontsize=10)
     axes[0].set_ylim(0, 1.05)
     axes[0].legend(fontsize=8)
+    if clone_rows:
+        epochs = list(range(1, len(clone_rows) + 1))
+        for key, label in (("accuracy", "all rows"), ("choice_accuracy", "rows with a choice")):
+            axes[2].plot(epochs, [float(r[key]) for r in clone_rows], marker="o", label=label)
+        axes[2].set_xlabel("cloning epoch (all rounds)")
+        axes[2].set_title("agreement with RO on the demonstrations", fontsize=10)
+        axes[2].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "curves.png", dpi=110)
     plt.close(fig)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union, cast
 
 import gymnasium as gym
 import numpy as np
@@ -13,6 +13,7 @@ from gymnasium import spaces
 
 from ..planning import PlanCache, PlannerResult, plan_task
 from ..plans.graph import build_plan_graph
+from ..plans.time_triggered import TimeTriggeredPlan
 from ..sim import EXECUTING, Executor, GroundModel, ReplanRepairer, StochasticModel
 from ..task import Task, load_task
 from .observation import ObservationLayout, build_observation
@@ -103,7 +104,9 @@ class DispatchEnv(gym.Env):
     REPAIR is valid unless
     ``repair_when="needed"`` (for learning: the planner is called far less often), which
     allows it only when a replanning trigger was raised since the last dispatch, or when
-    nothing can be dispatched and nothing is executing. An invalid
+    nothing can be dispatched and nothing is executing, and never in the very state a REPAIR
+    left (the repairer is deterministic: it would give the same plan again) unless nothing
+    else is valid. An invalid
     action is a no-op with a penalty and ``info["invalid_action"] = True``.
 
     ## Observation Space
@@ -121,9 +124,10 @@ class DispatchEnv(gym.Env):
     - ``deadlines`` (max_deadlines,): time to each TIL / ``time_scale``, clipped to
       [-1, 10] (-1 for padding and for TILs passed longer than ``time_scale`` ago).
 
-    With ``max_edges > 0`` (the default), three more keys give the current plan graph
-    (:class:`~planexec_env.plans.graph.PlanGraph`, causal edges included; they change only
-    when a repair installs a new plan):
+    With ``max_edges > 0`` (the default), five more keys give the current plan graph
+    (:class:`~planexec_env.plans.graph.PlanGraph`, causal edges included; the first three
+    change only when a repair installs a new plan) and what a graph policy cannot read from
+    it:
 
     - ``edges`` (max_edges, 2): source and target node index of each edge, in the graph's
       order; padding rows are (0, 0). A plan with more than ``max_edges`` edges keeps its
@@ -133,6 +137,11 @@ class DispatchEnv(gym.Env):
       bound); whether ub is finite. Padding rows are 0.
     - ``owner`` (max_nodes,): the owner index of each node (the ``robots`` order of the
       owner one-hot), -1 for none and padding.
+    - ``rank`` (max_nodes,): ``1 / (1 + k)`` for the node k-th by expected time among the
+      nodes not done (expected times from now, starts before ends at equal times, then the
+      plan's schedule: the order RO breaks ties in), 0 for done nodes and padding.
+    - ``alarms`` (3,): the plan's temporal network is inconsistent; a replanning trigger was
+      raised since the plan began; one was raised since the last dispatch.
 
     With ``max_edges=0`` these keys are left out.
 
@@ -197,6 +206,7 @@ class DispatchEnv(gym.Env):
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
 
     _mask_key = None    # the state the cached action mask was computed in
+    _repaired_key = None  # the executor state the last REPAIR left
 
     def __init__(self, tasks: Optional[Sequence[TaskSource]] = None, *,
                  generator: Optional[Callable[[int], TaskSource]] = None,
@@ -258,7 +268,7 @@ class DispatchEnv(gym.Env):
             stochastic, {a.schema for t in samples for a in t.actions})
         self.owner_type = owner_type
         robots_seen = max((len(t.objects_of_type(owner_type)) for t in samples), default=0)
-        plans = [self._initial_plan(t).plan for t in samples]
+        plans = [_plan_of(self._initial_plan(t)) for t in samples]
         plan_nodes = 1 + 2 * max((len(p.steps) for p in plans), default=1)
         if max_edges is None:
             max_edges = max(128, 2 * max((len(build_plan_graph(t, p).edges)
@@ -332,6 +342,7 @@ class DispatchEnv(gym.Env):
         elif self.tasks and (self.generator is None or not options.get("generate")):
             source = self.tasks[int(self.np_random.integers(len(self.tasks)))]
         else:
+            assert self.generator is not None  # the constructor wants tasks or a generator
             source = self.generator(int(self.np_random.integers(2 ** 31)))
         self.task_name = source[0]
         task = self._load(source[1], source[2])
@@ -340,8 +351,8 @@ class DispatchEnv(gym.Env):
         self.executor = Executor(task, self._model(task), self.np_random, self.repairer,
                                  threshold=self.threshold)
         self.executor.max_nodes = self.max_nodes  # a repair returns no longer plan
-        self.executor.reset(initial.plan)
-        self.executor.metrics.clock_limited += int(initial.clock_limited)
+        self.executor.reset(_plan_of(initial))
+        self.executor.metrics.clock_limited += int(bool(initial.clock_limited))
         if self.executor.graph.num_nodes > self.max_nodes:
             raise ValueError(f"task {self.task_name}: its plan has "
                              f"{self.executor.graph.num_nodes} nodes, more than max_nodes="
@@ -355,6 +366,7 @@ class DispatchEnv(gym.Env):
         self._terminated = False
         self._last_invalid = False
         self._mask_key = None
+        self._repaired_key = None
         return self.observe(), self.step_info()
 
     def step(self, action):
@@ -379,7 +391,7 @@ class DispatchEnv(gym.Env):
             float: the clock before the step; pass it to :meth:`end_step`.
         """
         self._last_invalid = False
-        return self.executor.now
+        return self._running.now
 
     def apply(self, action: int) -> float:
         """Carry out one action in the current state, without ending the step.
@@ -396,10 +408,10 @@ class DispatchEnv(gym.Env):
             float: the action's immediate reward: ``-invalid`` for an invalid action,
             ``-replan`` for a REPAIR, else 0 (the rest is computed by :meth:`end_step`).
         """
-        ex, cfg = self.executor, self.reward_config
+        ex, cfg = self._running, self.reward_config
         if self._terminated:
             return 0.0
-        if action < 0 or action >= self.action_space.n or not self.current_mask()[action]:
+        if action < 0 or action >= self.max_nodes + 2 or not self.current_mask()[action]:
             self._last_invalid = True
             return -cfg.invalid
         if action == self.WAIT:
@@ -407,6 +419,7 @@ class DispatchEnv(gym.Env):
             return 0.0
         if action == self.REPAIR:
             result = ex.repair()
+            self._repaired_key = (id(ex), ex.state_key)
             self._owners_and_schemas()  # the plan graph may be new
             if not result.ok and not ex.done:
                 self._failure_reason = f"repair failed: {result.reason}"
@@ -427,7 +440,7 @@ class DispatchEnv(gym.Env):
         Returns:
             tuple[float, bool, bool]: the step's reward, terminated, truncated.
         """
-        ex, cfg = self.executor, self.reward_config
+        ex, cfg = self._running, self.reward_config
         self._steps += 1
         reward -= cfg.time * (ex.now - before)
         failures = ex.metrics.failures - self._failures_seen
@@ -455,18 +468,26 @@ class DispatchEnv(gym.Env):
         return float(reward), self._terminated, truncated
 
     @property
+    def _running(self) -> Executor:
+        """The current episode's executor (reset() builds it)."""
+        ex = self.executor
+        if ex is None:
+            raise RuntimeError("call reset() before stepping the env")
+        return ex
+
+    @property
     def terminated(self) -> bool:
         """Whether the episode has ended (success or dead end); truncation is not counted."""
         return self._terminated
 
     def observe(self) -> dict:
         """The observation of the current state (see Observation Space)."""
-        return build_observation(self.layout, self.executor, self.current_mask(),
+        return build_observation(self.layout, self._running, self.current_mask(),
                                  self._owners, self._schema_ids)
 
     def step_info(self) -> dict:
         """The ``info`` dict of the current state (see Info), as step() returns it."""
-        ex = self.executor
+        ex = self._running
         m = ex.metrics
         info = {"task": self.task_name, "triggers": sorted(ex.triggers),
                 "invalid_action": self._last_invalid, "replans": m.replans,
@@ -507,9 +528,13 @@ class DispatchEnv(gym.Env):
                 if not np.count_nonzero(out):
                     out[self.REPAIR] = 1
             if self.repair_when == "needed":
-                # a trigger since the last dispatch, or nothing to dispatch or run
-                out[self.REPAIR] = ex.has_recent_triggers or (
+                # a trigger since the last dispatch, or nothing to dispatch or run; never the
+                # state the last REPAIR left (the same repair again), unless nothing else is
+                needed = ex.has_recent_triggers or (
                     not np.count_nonzero(out[:self.max_nodes]) and not ex.world.running)
+                out[self.REPAIR] = needed and (id(ex), ex.state_key) != self._repaired_key
+                if not np.count_nonzero(out):
+                    out[self.REPAIR] = 1
         out.flags.writeable = False
         self._mask_key, self._mask_value = key, out
         return out
@@ -537,7 +562,7 @@ class DispatchEnv(gym.Env):
                 else self.executor.metrics.repair_time}
 
     def _owners_and_schemas(self):
-        g = self.executor.graph
+        g = self._running.graph
         robots = self.task.objects_of_type(self.owner_type)
         index = {r: i for i, r in enumerate(robots)}
         self._owners, self._schema_ids = [-1], [-1]
@@ -548,7 +573,12 @@ class DispatchEnv(gym.Env):
                                     if action.schema in self._schemas else -1)
 
     def _goals_achieved(self) -> int:
-        return (self.executor.world.props & self.task.goal_pos_bits).bit_count()
+        return (self._running.world.props & self.task.goal_pos_bits).bit_count()
+
+
+def _plan_of(result: PlannerResult) -> TimeTriggeredPlan:
+    """The plan of a solved result (``DispatchEnv._initial_plan`` raises on the others)."""
+    return cast(TimeTriggeredPlan, result.plan)
 
 
 class PDDLDispatchEnv(DispatchEnv):

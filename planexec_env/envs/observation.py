@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List, NamedTuple, Sequence, Tuple
+from typing import Dict, List, NamedTuple, Sequence, Tuple
 
 import numpy as np
 from gymnasium import spaces
@@ -20,6 +20,10 @@ EDGE_LABELS = (CAUSAL, INTERFERENCE, DURATION)
 #: ``edge_attr``'s columns: present, label one-hot (causal, interference, duration),
 #: tanh(lb / time_scale), tanh(ub / time_scale), upper bound finite
 EDGE_FEATURES = 1 + len(EDGE_LABELS) + 3
+#: ``alarms``' columns: the plan's temporal network is inconsistent (an executed time broke
+#: a constraint), a replanning trigger was raised since the plan began, one was raised since
+#: the last dispatch
+ALARMS = ("inconsistent", "triggered", "triggered_recently")
 
 
 @dataclass(frozen=True)
@@ -33,8 +37,9 @@ class ObservationLayout:
         robots: max owners (first parameter of an action, one-hot per node).
         time_scale: times are divided by this.
         value_scale: numeric fluents are divided by this.
-        max_edges: plan graph edges; 0 (the default) leaves out the ``edges``, ``edge_attr``
-            and ``owner`` keys (the observation is then the five-key Dict of earlier versions).
+        max_edges: plan graph edges; 0 (the default) leaves out the plan graph keys
+            (``edges``, ``edge_attr``, ``owner``, ``rank``, ``alarms``: the observation is
+            then the five-key Dict of earlier versions).
     """
 
     max_nodes: int
@@ -55,7 +60,7 @@ class ObservationLayout:
 
     def space(self) -> spaces.Dict:
         f32 = np.float32
-        keys = {
+        keys: Dict[str, spaces.Space] = {
             "nodes": spaces.Box(-1.0, 1.0, (self.max_nodes, self.node_features), f32),
             "beliefs": spaces.Box(0.0, 1.0, (self.max_props,), f32),
             "fluents": spaces.Box(-10.0, 10.0, (self.max_fluents,), f32),
@@ -67,6 +72,8 @@ class ObservationLayout:
             keys["edge_attr"] = spaces.Box(-1.0, 1.0, (self.max_edges, EDGE_FEATURES), f32)
             keys["owner"] = spaces.Box(-1.0, float(max(self.robots - 1, 0)), (self.max_nodes,),
                                        f32)
+            keys["rank"] = spaces.Box(0.0, 1.0, (self.max_nodes,), f32)
+            keys["alarms"] = spaces.Box(0.0, 1.0, (len(ALARMS),), f32)
         return spaces.Dict(keys)
 
 
@@ -168,7 +175,7 @@ def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
     (the edge keys' part of it a copy of the plan's template)."""
     g = ex.graph
     L = layout
-    cached = getattr(ex, "_observation_template", None)
+    cached = ex.observation_cache
     if cached is None or cached.graph is not g:
         til_times = np.array([t.time for t in ex.task.tils[:L.max_deadlines]], dtype=np.float64)
         a = L.max_nodes * L.node_features
@@ -176,7 +183,7 @@ def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
         cached = _Template(g, _flat_template(layout, ex, owners, schema_ids), til_times, a,
                            a + L.max_props, c, 8 + len(L.schemas) + L.robots,
                            (L.max_nodes, L.node_features), c + 1 + L.max_deadlines)
-        ex._observation_template = cached
+        ex.observation_cache = cached
     _, template, til_times, a, b, c, base, shape, d = cached
     buf = template.copy()
     now = ex.world.time
@@ -191,4 +198,20 @@ def build_observation(layout: ObservationLayout, ex: Executor, mask: np.ndarray,
         out["edges"] = buf[d:e].reshape(L.max_edges, 2)
         out["edge_attr"] = buf[e:f].reshape(L.max_edges, EDGE_FEATURES)
         out["owner"] = buf[f:]
+        out["rank"] = expected_rank(ex, L.max_nodes)
+        out["alarms"] = np.array([not ex.stn.consistent, bool(ex.triggers),
+                                  ex.has_recent_triggers], dtype=np.float32)
+    return out
+
+
+def expected_rank(ex: Executor, max_nodes: int) -> np.ndarray:
+    """``1 / (1 + k)`` for the node that comes k-th by expected time among the nodes not
+    done, in the order of :meth:`Executor.tie_rank` (expected times from now, starts before
+    ends at equal times, then the plan's schedule); 0 for done nodes and padding."""
+    out = np.zeros(max_nodes, dtype=np.float32)
+    order = np.argsort(np.asarray(ex.tie_rank(), dtype=np.int64), kind="stable")
+    order = order[ex.status[order] != DONE]
+    position = np.arange(len(order))
+    shown = order < max_nodes
+    out[order[shown]] = 1.0 / (1.0 + position[shown])
     return out

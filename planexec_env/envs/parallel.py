@@ -38,7 +38,7 @@ class DispatchParallelEnv(ParallelEnv):
     ## Observation Space (per agent)
     ``{"observation": Dict, "action_mask": Box(0, 1, (max_nodes + 2,), int8)}``; the
     observation is the single-agent Dict (nodes, beliefs, fluents, clock, deadlines, and with
-    ``max_edges > 0`` the plan graph's edges, edge_attr and owner) plus ``owned``
+    ``max_edges > 0`` the plan graph's edges, edge_attr, owner, rank and alarms) plus ``owned``
     (max_nodes,) marking the agent's own nodes and ``agent`` (one-hot over
     ``possible_agents``). The same space object is returned on every call.
 

@@ -96,6 +96,8 @@ class Executor:
         self._footprints: Dict[tuple, Footprint] = {}
         self._version = 0
         self._cache: Dict[Tuple[str, int], Any] = {}
+        #: what the observation builder keeps per plan graph (envs.observation)
+        self.observation_cache: Any = None
 
     # --- episode --------------------------------------------------------------------------
 
