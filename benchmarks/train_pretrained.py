@@ -42,11 +42,14 @@ def main() -> None:
     parser.add_argument("--install", action="store_true")
     parser.add_argument("--timesteps", type=int, default=CONFIG["timesteps"],
                         help="MaskablePPO steps after cloning (the shipped model: 0)")
+    parser.add_argument("--multi-agent", action="store_true",
+                        help="the shared per-robot policy over the parallel env instead")
     args = parser.parse_args()
     from training.train import TrainConfig, train
 
     began, cpu = time.perf_counter(), cpu_seconds()
-    train(TrainConfig(out=args.out, progress=False, **dict(CONFIG, timesteps=args.timesteps)))
+    train(TrainConfig(out=args.out, progress=False,
+                      **dict(CONFIG, timesteps=args.timesteps, multi_agent=args.multi_agent)))
     wall, used = time.perf_counter() - began, cpu_seconds() - cpu
     out = Path(args.out)
     saved = json.loads((out / "config.json").read_text())
