@@ -96,9 +96,8 @@ def test_edge_rows_are_the_plan_graph_edges(env):
     # the owner: the robot that is the action's first argument, by its index in the task
     robots = env.task.objects_of_type("robot")
     g = env.executor.graph
-    owners = [-1] + [robots.index(env.task.actions[int(g.actions[i])].args[0])
-                     if env.task.actions[int(g.actions[i])].args[0] in robots else -1
-                     for i in range(1, n)]
+    first_args = [env.task.actions[int(g.actions[i])].args[0] for i in range(1, n)]
+    owners = [-1] + [robots.index(a) if a in robots else -1 for a in first_args]
     np.testing.assert_array_equal(obs["owner"][:n], owners)
     np.testing.assert_array_equal(obs["owner"][n:], -1.0)
     # they change only with the plan: the same rows a few steps later

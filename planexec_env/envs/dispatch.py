@@ -525,16 +525,14 @@ class DispatchEnv(gym.Env):
             out[:len(m)] = m
             if math.isinf(ex.next_decision_time()):
                 out[self.WAIT] = 0  # nothing executing and nothing ahead to wait for
-                if not np.count_nonzero(out):
-                    out[self.REPAIR] = 1
             if self.repair_when == "needed":
                 # a trigger since the last dispatch, or nothing to dispatch or run; never the
-                # state the last REPAIR left (the same repair again), unless nothing else is
+                # state the last REPAIR left (the same repair again)
                 needed = ex.has_recent_triggers or (
                     not np.count_nonzero(out[:self.max_nodes]) and not ex.world.running)
                 out[self.REPAIR] = needed and (id(ex), ex.state_key) != self._repaired_key
-                if not np.count_nonzero(out):
-                    out[self.REPAIR] = 1
+            if not np.count_nonzero(out):
+                out[self.REPAIR] = 1  # nothing else is valid
         out.flags.writeable = False
         self._mask_key, self._mask_value = key, out
         return out
