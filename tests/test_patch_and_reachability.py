@@ -2,7 +2,10 @@
 (planexec_env.task.reachability), on the running example worked by hand and against
 brute-force and planner oracles."""
 
+import itertools
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +14,8 @@ from hypothesis import strategies as st
 
 from planexec_env.sim.patch import patch_sequence
 from planexec_env.task import load_task
-from planexec_env.task.reachability import unreachable_goals
+from planexec_env.task.reachability import _matching_size, unreachable_goals
+from planexec_env.task.temporal_groups import temporal_groups
 from planexec_env.task.sequential import reaches_goal, sequential_view
 
 # The running example's plan (planexec plan ... running_example.pddl), as a sequence
@@ -102,19 +106,22 @@ def test_every_patch_applies_reaches_the_goal_and_stays_within_its_edits(
 
 # By hand: r0 reaches m0 at 14 (r1 at 9, and m0 is on at 14) and loads until 29. Deletes
 # ignored, r0 is still "at" wp1, so it asks at once (29-34), and wait_unload, which needs
-# (delivery_destination wp1) over all of its 15, ends at 49: a deadline before 49 is proved
-# lost. (The real plan drives back first and ends at 63: deadlines in 49-63 are lost too,
-# but not proved here; the planner is called for them.)
-@pytest.mark.parametrize("deadline, lost", [(10, True), (48.5, True), (49.5, False),
-                                            (63.5, False), (80, False)])
-def test_the_running_example_deadline_is_proved_lost_before_49(deadline_example, domain_file,
-                                                                deadline, lost):
+# (delivery_destination wp1) over all of its 15, ends at 49: the relaxation alone proves a
+# deadline before 49 lost. The pairs add that the robot loaded at m0 (it holds (robot_at r0 m0)
+# over the load) reaches wp1 only 14 later: it asks 43-48 and unloads 48-63, the makespan of
+# the real plan, so every deadline before 63 is proved lost.
+@pytest.mark.parametrize("deadline, weak, strong", [
+    (10, True, True), (48.5, True, True), (49.5, False, True), (62.5, False, True),
+    (63.5, False, False), (80, False, False)])
+def test_the_running_example_deadline_is_proved_lost_before_49_then_63(
+        deadline_example, domain_file, deadline, weak, strong):
     t = load_task(domain_file, deadline_example(deadline))
     tils = [(x.time, x.prop, x.value) for x in t.tils]
-    why = unreachable_goals(t, t.init_bits(), t.init_values, tils)
-    assert (why is not None) == lost
-    if lost:
-        assert "(order_delivered wp1)" in why
+    relaxed = unreachable_goals(t, t.init_bits(), t.init_values, tils, strong=False)
+    paired = unreachable_goals(t, t.init_bits(), t.init_values, tils)
+    assert (relaxed is not None, paired is not None) == (weak, strong)
+    for why in (relaxed, paired):
+        assert why is None or "(order_delivered wp1)" in why
 
 
 def test_without_deadlines_nothing_is_proved(example_task):
@@ -122,10 +129,10 @@ def test_without_deadlines_nothing_is_proved(example_task):
     assert unreachable_goals(t, t.init_bits(), t.init_values, []) is None
 
 
-@pytest.mark.parametrize("deadline", [30, 48.5, 63.5, 70])
+@pytest.mark.parametrize("deadline", [30, 48.5, 55, 62.5, 63.5, 70])
 def test_a_proof_agrees_with_the_planner(deadline_example, domain_file, deadline):
-    """The planners (the independent oracle) solve exactly the deadlines not proved lost here
-    (on this example; in 49-63 neither finds a plan)."""
+    """The planners (the independent oracle) solve exactly the deadlines not proved lost here:
+    on this example the proof is tight (63, the optimal makespan)."""
     from planexec_env.planning import make_planner
 
     t = load_task(domain_file, deadline_example(deadline))
@@ -133,6 +140,80 @@ def test_a_proof_agrees_with_the_planner(deadline_example, domain_file, deadline
     why = unreachable_goals(t, t.init_bits(), t.init_values, tils)
     result = make_planner("portfolio").solve_pddl(t.domain_pddl, t.problem_pddl, 60.0, 0.001)
     assert result.solved == (why is None), (result.status, result.reason, why)
+
+
+def test_one_load_cannot_serve_two_deliveries(domain_file, tmp_path):
+    """tests/data/competing_goals_repair.pddl (worked in its header): only r1's order can reach
+    wp1 or wp5 in time, and it serves one of them; with the deadline at 45, r2 delivers wp1
+    by 37 and nothing is proved."""
+    from planexec_env.planning import make_planner
+
+    source = Path(__file__).parent / "data" / "competing_goals_repair.pddl"
+    for deadline, lost in ((None, True), (45, False)):
+        text = source.read_text()
+        if deadline is not None:
+            text = re.sub(r"\(at [0-9.]+ \(not", f"(at {deadline} (not", text)
+        problem = tmp_path / f"competing_{deadline}.pddl"
+        problem.write_text(text)
+        t = load_task(domain_file, problem)
+        tils = [(x.time, x.prop, x.value) for x in t.tils]
+        assert unreachable_goals(t, t.init_bits(), t.init_values, tils, strong=False) is None
+        why = unreachable_goals(t, t.init_bits(), t.init_values, tils)
+        assert (why is not None) == lost, why
+        if lost:
+            assert "use up (carrying_order r1)" in why
+            assert "(order_delivered wp1)" in why and "(order_delivered wp5)" in why
+        else:
+            result = make_planner("portfolio").solve_pddl(t.domain_pddl, problem.read_text(),
+                                                           60.0, 0.001)
+            assert result.solved, result.reason
+
+
+def test_robot_positions_are_temporal_groups_and_their_pairs_are_not(example_task):
+    t = example_task
+    groups = {frozenset(t.propositions[p] for p in g)
+              for g in temporal_groups(t, t.init_bits(), frozenset())}
+    assert frozenset({"(robot_at r0 wp0)", "(robot_at r0 wp1)", "(robot_at r0 m0)"}) in groups
+    # two robots may stand at one waypoint, and a robot may carry while localised
+    assert not any("(robot_at r1 wp0)" in g and "(robot_at r0 wp0)" in g for g in groups)
+    assert not any("(carrying_order r0)" in g for g in groups)
+
+
+def test_an_action_that_adds_before_it_deletes_breaks_a_group(tmp_path):
+    """``(at ?b *)`` is one place at a time when moving deletes the old place at the start,
+    but not when a teleport adds the new place at its start and deletes the old at its end."""
+    domain = tmp_path / "d.pddl"
+    problem = tmp_path / "p.pddl"
+    problem.write_text("""(define (problem p) (:domain d) (:objects b - ball x y - spot)
+      (:init (at b x)) (:goal (at b y)))""")
+    move = """(:durative-action move :parameters (?b - ball ?f ?t - spot)
+      :duration (= ?duration 1)
+      :condition (and (at start (at ?b ?f)))
+      :effect (and (at start (not (at ?b ?f))) (at end (at ?b ?t))))"""
+    teleport = """(:durative-action teleport :parameters (?b - ball ?f ?t - spot)
+      :duration (= ?duration 1)
+      :condition (and (at start (at ?b ?f)))
+      :effect (and (at start (at ?b ?t)) (at end (not (at ?b ?f)))))"""
+    for action, group in ((move, True), (teleport, False)):
+        domain.write_text(f"""(define (domain d) (:requirements :typing :durative-actions)
+          (:types ball spot) (:predicates (at ?b - ball ?s - spot)) {action})""")
+        t = load_task(domain, problem)
+        found = {frozenset(t.propositions[p] for p in g)
+                 for g in temporal_groups(t, t.init_bits(), frozenset())}
+        assert (frozenset({"(at b x)", "(at b y)"}) in found) == group
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.dictionaries(st.integers(0, 5), st.sets(st.integers(0, 4), max_size=3), max_size=6))
+def test_the_matching_is_maximum(options):
+    """Against brute force over every choice of one option (or none) per key."""
+    keys = list(options)
+    best = 0
+    for choice in itertools.product(*[[None] + sorted(options[k]) for k in keys]):
+        used = [c for c in choice if c is not None]
+        if len(used) == len(set(used)):
+            best = max(best, len(used))
+    assert _matching_size(options) == best
 
 
 def test_a_passed_window_is_lost_from_a_later_state(deadline_example, domain_file):
@@ -145,3 +226,48 @@ def test_a_passed_window_is_lost_from_a_later_state(deadline_example, domain_fil
     assert math.isfinite(til.time) and not til.value
     assert unreachable_goals(t, props, values, [(20.5, til.prop, til.value)]) is None
     assert unreachable_goals(t, props, values, [(19.5, til.prop, til.value)]) is not None
+
+
+def _tightened_states(entry, prefixes, factors):
+    """States along ``entry``'s initial plan (sequential view; "now" the next step's planned
+    start), with its deadlines brought ``factor`` times as near."""
+    from planexec_env.planning import plan_task
+
+    task = entry.task()
+    plan = plan_task(task, "best").plan
+    view = sequential_view(task)
+    steps = list(plan.steps)
+    for k in prefixes:
+        props, values = task.init_bits(), task.init_values.copy()
+        for step in steps[:k]:
+            props, values = view[_index(task, step.name)].apply(props, values)
+        now = steps[k].start
+        for factor in factors:
+            yield task, props, values, [((x.time - now) * factor, x.prop, x.value)
+                                        for x in task.tils if x.time > now]
+
+
+@pytest.mark.parametrize("name", ["delivery_deadline_00", "delivery_deadline_03"])
+def test_no_plan_exists_where_the_stronger_tests_prove_the_goal_lost(name):
+    """Soundness against the planner: on states along a plan, with the deadlines 0.2, 0.3 and
+    0.45 times as far, the portfolio finds no plan wherever the pairs or the competing goals
+    prove the goal lost (and it finds one for some state nothing proves lost)."""
+    from planexec_env.domains.delivery.suite import load_suite
+    from planexec_env.planning import make_planner
+    from planexec_env.task.writer import problem_text
+
+    entry = next(e for e in load_suite() if e.name == name)
+    planner = make_planner("portfolio")
+    proved = solved = 0
+    for task, props, values, tils in _tightened_states(entry, (0, 4, 8), (0.2, 0.3, 0.45)):
+        if unreachable_goals(task, props, values, tils, strong=False) is not None:
+            continue
+        why = unreachable_goals(task, props, values, tils)
+        text = problem_text(task, props, values, tils=tils, name="tightened")
+        if why is not None:
+            proved += 1
+            result = planner.solve_pddl(task.domain_pddl, text, 60.0, 0.001)
+            assert not result.solved, why
+        elif not solved:
+            solved += planner.solve_pddl(task.domain_pddl, text, 60.0, 0.001).solved
+    assert proved >= 1 and solved >= 1, (proved, solved)

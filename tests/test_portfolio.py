@@ -129,15 +129,18 @@ def test_portfolio_falls_back_to_kairos_for_required_concurrency():
 
 def test_bounded_kairos_stops_at_its_first_per_goal_limit_the_same_way_twice():
     """A lost repair problem (tests/data/lost_deadline_repair.pddl) that relaxed reachability
-    cannot prove: Kairos' bounded ``goals`` preset stops on its own expansion limits (not the
-    clock), with the same answer each time."""
+    alone cannot prove (its pairs do, so the env never asks Kairos): Kairos' bounded ``goals``
+    preset stops on its own expansion limits (not the clock), with the same answer each
+    time."""
     from planexec_env.planning.portfolio import bounded_kairos
     from planexec_env.task.reachability import unreachable_goals
 
     problem = Path(__file__).parent / "data" / "lost_deadline_repair.pddl"
     task = load_task(DOMAIN_FILE, problem)
     tils = [(t.time, t.prop, t.value) for t in task.tils]
-    assert unreachable_goals(task, task.init_bits(), task.init_values, tils) is None
+    props, values = task.init_bits(), task.init_values
+    assert unreachable_goals(task, props, values, tils, strong=False) is None
+    assert unreachable_goals(task, props, values, tils) is not None
     runs = [bounded_kairos().solve_pddl(task.domain_pddl, task.problem_pddl, 60)
             for _ in range(2)]
     for run in runs:
