@@ -31,6 +31,19 @@ def test_repairer_rejects_an_invalid_plan_when_validating(example_task):
     assert trusted.ok   # mapped onto the task: the executor would then find it failing
 
 
+def test_a_planner_is_checked_unless_it_checks_its_own_plans(example_task):
+    from planexec_env.sim.repair import PlannerRepairer
+
+    request = RepairRequest(example_task, example_task.init_bits(),
+                            example_task.init_values.copy(), [], None, 0.0)
+    assert not SituatedReplanRepairer(_WrongPlanner()).repair(request).ok
+    trusting = _WrongPlanner()
+    trusting.checks_own_plans = True  # type: ignore[attr-defined]
+    assert SituatedReplanRepairer(trusting).repair(request).ok
+    assert [PlannerRepairer(name).validate_plans for name in ("lpg", "kairos", "portfolio")] \
+        == [True, False, False]
+
+
 def test_fault_sweep_rows_resume_and_table(tmp_path):
     cases = situated.fault_cases(tmp_path / "tasks", robots=(2,), instances=1,
                                  time_limit=60)

@@ -95,6 +95,7 @@ class FastDownwardPlanner:
     """
 
     name = "lama"
+    checks_own_plans = True  # sound classical search, classical tasks only
 
     def __init__(self, alias: str = "lama-first", extra_args: Optional[List[str]] = None):
         self.alias = str(alias)

@@ -237,6 +237,7 @@ class KairosPlanner:
     """
 
     name = "kairos"
+    checks_own_plans = True  # Kairos validates the plans it returns
     supports_max_steps = True
 
     def __init__(self, search: Union[Preset, Sequence[Preset]] = DEFAULT_SEARCH,

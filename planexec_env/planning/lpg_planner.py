@@ -85,6 +85,7 @@ class LPGPlanner:
     """
 
     name = "lpg"
+    checks_own_plans = False  # returns invalid plans on some tasks with TILs
 
     def __init__(self, seed: int = 1, extra_args: Optional[List[str]] = None,
                  search_steps: int = 500, restarts: int = 9, repeats: int = 5,

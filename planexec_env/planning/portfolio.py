@@ -37,8 +37,9 @@ from .validate import check_texts, validate_texts
 
 def _checked(member, result: PlannerResult, domain_text: str, problem_text: str,
              epsilon: float) -> PlannerResult:
-    """``result``, failed (CRASH) when its plan does not validate; Kairos validates its own."""
-    if not result.solved or result.plan is None or isinstance(member, KairosPlanner):
+    """``result``, failed (CRASH) when its plan does not validate, unless the member checks
+    its own plans."""
+    if not result.solved or result.plan is None or getattr(member, "checks_own_plans", False):
         return result  # (a SOLVED result has a plan)
     check = check_texts(domain_text, problem_text, result.plan, epsilon)
     if check:
@@ -75,6 +76,7 @@ class PortfolioPlanner:
     """
 
     name = "portfolio"
+    checks_own_plans = True  # each member's plan is checked (_checked)
     supports_max_steps = True
 
     def __init__(self, members: Optional[Sequence[Planner]] = None, eliminate: bool = True):
@@ -155,6 +157,7 @@ class BestPlanner:
     """
 
     name = "best"
+    checks_own_plans = True  # confirmed by unified-planning's validator
 
     def __init__(self, seeds: int = 8, eliminate: bool = True, workers: int = 2):
         if int(seeds) < 1:

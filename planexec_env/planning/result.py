@@ -83,9 +83,17 @@ class PlannerResult:
 class Planner(Protocol):
     """What :func:`~planexec_env.planning.plan_task` and the portfolios call on a planner
     (the adapters: :class:`KairosPlanner`, :class:`LPGPlanner`, :class:`FastDownwardPlanner`,
-    and the portfolios themselves)."""
+    and the portfolios themselves).
+
+    Attributes:
+        name: the planner's name in records and cache keys.
+        checks_own_plans: whether every plan it returns is valid without a check by the
+            caller (by construction, or checked by the planner); the repairers and the
+            portfolio validate the others' plans. A planner without it is checked.
+    """
 
     name: str
+    checks_own_plans: bool
 
     def settings(self) -> Dict: ...
 

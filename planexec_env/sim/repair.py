@@ -94,8 +94,9 @@ class PlannerRepairer:
         cache: plan cache (default: an in-memory one per repairer).
         epsilon: separation of mutex happenings in the plans it returns.
         validate_plans: check every plan with unified-planning's validator against the texts
-            it was planned for (default: for LPG-td only, which returns invalid plans on some
-            tasks with TILs; Kairos' plans are checked by Kairos).
+            it was planned for (default: unless the planner's ``checks_own_plans`` says it
+            does; of the adapters, LPG-td is the one that does not, and returns invalid plans
+            on some tasks with TILs).
     """
 
     name = "planner"
@@ -108,8 +109,8 @@ class PlannerRepairer:
         self.time_limit = time_limit
         self.cache = cache if cache is not None else PlanCache()
         self.epsilon = epsilon
-        self.validate_plans = (self.planner.name == "lpg" if validate_plans is None
-                               else validate_plans)
+        self.validate_plans = (not getattr(self.planner, "checks_own_plans", False)
+                               if validate_plans is None else validate_plans)
 
     def solve_raw(self, task: Task, domain_text: str, problem_text: str,
                   max_steps: Optional[int] = None) -> Union[PlannerResult, RepairResult]:
