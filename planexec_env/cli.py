@@ -5,7 +5,7 @@
     planexec eval [--policies ro,rp] [--runs N | --full] [--workers K] [--backend local|ray]
                   [--out DIR]          # the sweep into DIR/results.sqlite, then Table 4a
     planexec table DIR_OR_FILE         # Table 4a again from a results file
-    planexec train [--timesteps N] [--n-envs K] [--multi-agent] [--out DIR]
+    planexec train [--timesteps N] [--n-envs K] [--vec-env V] [--multi-agent] [--out DIR]
                    [--policy mlp|graph] [--bc-episodes N]
                                        # MaskablePPO on generated tasks; eval with
                                        # planexec eval --policies ro,rp,learned:DIR
@@ -130,9 +130,10 @@ def _train(args) -> int:
     from training.train import train_command
 
     return train_command(env=args.env, algo=args.algo, out=args.out, timesteps=args.timesteps,
-                         seed=args.seed, n_envs=args.n_envs, multi_agent=args.multi_agent,
-                         pool_size=args.pool_size, eval_freq=args.eval_freq,
-                         reward_time=args.reward_time, policy=args.policy,
+                         seed=args.seed, n_envs=args.n_envs, vec_env=args.vec_env,
+                         multi_agent=args.multi_agent, pool_size=args.pool_size,
+                         eval_freq=args.eval_freq, reward_time=args.reward_time,
+                         policy=args.policy,
                          bc_episodes=args.bc_episodes, progress=not args.no_progress)
 
 
@@ -219,6 +220,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--timesteps", type=_positive_int, default=50_000)
     tr.add_argument("--seed", type=_non_negative_int, default=0)
     tr.add_argument("--n-envs", type=_positive_int, default=1)
+    tr.add_argument("--vec-env", choices=("auto", "subproc", "dummy"), default="auto",
+                    help="subproc: a process per env; dummy: every env in this process, one "
+                         "batched forward pass (auto: subproc when --n-envs > 1)")
     tr.add_argument("--multi-agent", action="store_true",
                     help="one parameter-shared policy for every robot (DispatchParallelEnv)")
     tr.add_argument("--pool-size", type=_positive_int, default=48,

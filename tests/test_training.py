@@ -55,6 +55,19 @@ def test_single_agent_smoke_run_respects_masks(single_run):
     assert rows[1].split(",")[5] == "0"  # no invalid action in the evaluation either
 
 
+def test_envs_in_one_process_step_together_and_respect_masks(tmp_path):
+    """vec_env="dummy": both envs in this process (one batched forward pass per step)."""
+    counter = CountInvalid()
+    config = small(tmp_path, "dummy", timesteps=256, n_envs=2, vec_env="dummy")
+    model = train(config, callbacks=[counter])
+    assert model.n_envs == 2 and type(model.env.unwrapped).__name__ == "DummyVecEnv"
+    assert counter.steps >= config.timesteps and counter.invalid == 0
+    import torch
+    assert torch.get_num_threads() == config.torch_threads == 1
+    with pytest.raises(ValueError, match="vec_env"):
+        train(small(tmp_path, "bad", vec_env="threads"))
+
+
 def test_save_load_round_trip_gives_identical_actions(single_run):
     import policies
     from planexec_env.envs import DispatchEnv

@@ -58,6 +58,9 @@ class TrainConfig:
     timesteps: int = 50_000
     seed: int = 0
     n_envs: int = 1
+    vec_env: str = "auto"           # "subproc" (one process per env), "dummy" (all in this
+                                    # process: one batched forward for every env), or "auto":
+                                    # subproc when n_envs > 1
     multi_agent: bool = False
     pool_size: int = 48
     validation_size: int = 6
@@ -81,6 +84,11 @@ class TrainConfig:
     bc_dagger_rounds: int = 0       # DAgger rounds after cloning, bc_episodes each
     bc_repair_weight: float = 1.0   # the loss weight of RO's REPAIR rows (rare, and costly
                                     # to miss: a learner that never repairs waits instead)
+    torch_threads: int = 1          # torch's intra-op threads (0: torch's default, one per
+                                    # core). One: a second thread makes the single-sample
+                                    # forwards of rollouts and DAgger 100x slower as soon as
+                                    # anything else runs on the second core (benchmarks/
+                                    # train_speed.py)
 
 
 def _env_kwargs(config: TrainConfig, layout: dict) -> dict:
@@ -237,8 +245,10 @@ def train(config: TrainConfig, callbacks: Sequence = ()):
     from sb3_contrib import MaskablePPO
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    if config.n_envs > 1:  # the env processes need the cores more than a small MLP does
-        torch.set_num_threads(1)
+    if config.vec_env not in ("auto", "subproc", "dummy"):
+        raise ValueError(f"vec_env must be 'auto', 'subproc' or 'dummy', not {config.vec_env!r}")
+    if config.torch_threads > 0:
+        torch.set_num_threads(config.torch_threads)
 
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -263,7 +273,8 @@ def train(config: TrainConfig, callbacks: Sequence = ()):
     else:
         factories = [_EnvFactory(pool, env_kwargs, config.seed + i,
                                  str(out / f"monitor_{i}")) for i in range(config.n_envs)]
-        venv = SubprocVecEnv(factories) if config.n_envs > 1 else DummyVecEnv(factories)
+        subproc = config.vec_env == "subproc" or (config.vec_env == "auto" and config.n_envs > 1)
+        venv = SubprocVecEnv(factories) if subproc else DummyVecEnv(factories)
     try:
         import tensorboard  # noqa: F401
         tb = str(out / "tb")
@@ -291,7 +302,8 @@ def train(config: TrainConfig, callbacks: Sequence = ()):
 
 def train_command(*, env: str = "planexec/Delivery-v0", algo: str = "maskable-ppo",
                   out: str = "runs/maskable_ppo", timesteps: int = 50_000, seed: int = 0,
-                  n_envs: int = 1, multi_agent: bool = False, pool_size: int = 48,
+                  n_envs: int = 1, vec_env: str = "auto", multi_agent: bool = False,
+                  pool_size: int = 48,
                   eval_freq: int = 10_000, reward_time: Optional[float] = None,
                   policy: str = "mlp", bc_episodes: int = 0, progress: bool = True) -> int:
     """``planexec train``: :func:`train` with these settings (``reward_time``: the reward per
@@ -302,7 +314,7 @@ def train_command(*, env: str = "planexec/Delivery-v0", algo: str = "maskable-pp
                          f"generator; the only id is planexec/Delivery-v0")
     if algo != "maskable-ppo":
         raise ValueError(f"--algo {algo}: the only algorithm is maskable-ppo")
-    train(TrainConfig(out=out, timesteps=timesteps, seed=seed, n_envs=n_envs,
+    train(TrainConfig(out=out, timesteps=timesteps, seed=seed, n_envs=n_envs, vec_env=vec_env,
                       multi_agent=multi_agent, pool_size=pool_size, eval_freq=eval_freq,
                       reward={} if reward_time is None else {"time": reward_time},
                       progress=progress, policy=policy, bc_episodes=bc_episodes))
