@@ -6,7 +6,9 @@ A :class:`~policies.graph_policy.PlanGraphPolicy` clones RO on the generated tra
 (never the paper suite, which stays held out), RO's rare REPAIR rows weighted 8 in the loss.
 MaskablePPO fine-tuning (``--timesteps N``, with a reward that also charges every deadline
 that passes with the goal unmet) is off in the shipped recipe: on 2026-12-17, 20,480 steps
-after cloning lowered the suite's deadline coverage (see docs/learned.md). Prints the
+after cloning lowered the suite's deadline coverage; so are DAgger rounds
+(``--dagger-rounds N``): on 2026-12-18 one round covered every deadline episode but replanned
+more with deadlines, two replanned far more (see docs/learned.md). Prints the
 training budget (CPU seconds) and the validation rows; ``--install`` copies ``model.zip``
 and ``config.json`` into ``policies/pretrained/graph`` (what ``planexec eval --policies
 learned`` loads).
@@ -42,6 +44,10 @@ def main() -> None:
     parser.add_argument("--install", action="store_true")
     parser.add_argument("--timesteps", type=int, default=CONFIG["timesteps"],
                         help="MaskablePPO steps after cloning (the shipped model: 0)")
+    parser.add_argument("--dagger-rounds", type=int,
+                        default=CONFIG.get("bc_dagger_rounds", 0),
+                        help="DAgger rounds after cloning: the clone plays the pool, RO "
+                             "labels its states, cloning again on everything")
     parser.add_argument("--multi-agent", action="store_true",
                         help="the shared per-robot policy over the parallel env instead")
     args = parser.parse_args()
@@ -49,7 +55,8 @@ def main() -> None:
 
     began, cpu = time.perf_counter(), cpu_seconds()
     train(TrainConfig(out=args.out, progress=False,
-                      **dict(CONFIG, timesteps=args.timesteps, multi_agent=args.multi_agent)))
+                      **dict(CONFIG, timesteps=args.timesteps, multi_agent=args.multi_agent,
+                             bc_dagger_rounds=args.dagger_rounds)))
     wall, used = time.perf_counter() - began, cpu_seconds() - cpu
     out = Path(args.out)
     saved = json.loads((out / "config.json").read_text())
