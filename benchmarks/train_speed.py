@@ -22,6 +22,17 @@ import warnings
 warnings.filterwarnings("ignore")
 
 
+def _timed(function, spent: dict, key: str):
+    """``function``, its wall time added to ``spent[key]`` on every call."""
+    def timed(*args, **kwargs):
+        began = time.perf_counter()
+        try:
+            return function(*args, **kwargs)
+        finally:
+            spent[key] += time.perf_counter() - began
+    return timed
+
+
 def measure(n_envs: int, vec_env: str, timesteps: int, ppo: dict, threads: int) -> dict:
     import torch
     from sb3_contrib import MaskablePPO
@@ -41,58 +52,29 @@ def measure(n_envs: int, vec_env: str, timesteps: int, ppo: dict, threads: int) 
 
     from planexec_env.sim.repair import ReplanRepairer
 
-    class Timed(VecEnvWrapper):
-        """Times step_wait; the repairs are timed in this process (DummyVecEnv) only."""
+    spent = {"rollout": 0.0, "update": 0.0, "env": 0.0, "repairs": 0.0}
 
-        seconds = 0.0
-        repair_seconds = 0.0
+    class Timed(VecEnvWrapper):
+        """Times step_wait and counts the env steps."""
+
         steps = 0
 
         def reset(self):
             return self.venv.reset()
 
         def step_wait(self):
-            began = time.perf_counter()
-            out = self.venv.step_wait()
-            Timed.seconds += time.perf_counter() - began
             Timed.steps += self.num_envs
-            return out
+            return _timed(self.venv.step_wait, spent, "env")()
 
-    repair = ReplanRepairer.repair
-
-    def timed_repair(self, request):
-        began = time.perf_counter()
-        try:
-            return repair(self, request)
-        finally:
-            Timed.repair_seconds += time.perf_counter() - began
-
-    ReplanRepairer.repair = timed_repair  # type: ignore[method-assign]
-
-    timed = Timed(venv)
-    model = MaskablePPO(PlanGraphPolicy, timed, seed=0, verbose=0,
+    repair = ReplanRepairer.repair   # timed in this process only (not in SubprocVecEnv's)
+    ReplanRepairer.repair = _timed(repair, spent, "repairs")  # type: ignore[method-assign]
+    model = MaskablePPO(PlanGraphPolicy, Timed(venv), seed=0, verbose=0,
                         policy_kwargs={"num_schemas": len(layout["schemas"])}, **ppo)
-    spent = {"rollout": 0.0, "update": 0.0}
-    collect, update = model.collect_rollouts, model.train
-
-    def timed_collect(*args, **kwargs):
-        began = time.perf_counter()
-        try:
-            return collect(*args, **kwargs)
-        finally:
-            spent["rollout"] += time.perf_counter() - began
-
-    def timed_update(*args, **kwargs):
-        began = time.perf_counter()
-        try:
-            return update(*args, **kwargs)
-        finally:
-            spent["update"] += time.perf_counter() - began
-
     model.learn(model.n_steps * n_envs)  # warm-up: kernels, caches
-    model.collect_rollouts, model.train = timed_collect, timed_update  # type: ignore
-    spent.update(rollout=0.0, update=0.0)
-    Timed.seconds = Timed.repair_seconds = 0.0
+    model.collect_rollouts = _timed(model.collect_rollouts, spent,  # type: ignore[method-assign]
+                                    "rollout")
+    model.train = _timed(model.train, spent, "update")  # type: ignore[method-assign]
+    spent.update(rollout=0.0, update=0.0, env=0.0, repairs=0.0)
     Timed.steps = 0
     began = time.perf_counter()
     model.learn(timesteps, reset_num_timesteps=False)
@@ -100,9 +82,8 @@ def measure(n_envs: int, vec_env: str, timesteps: int, ppo: dict, threads: int) 
     venv.close()
     ReplanRepairer.repair = repair  # type: ignore[method-assign]
     if vec_env == "subproc":
-        Timed.repair_seconds = float("nan")
-    return {"setting": f"{n_envs}:{vec_env}", "steps": Timed.steps, "wall": wall,
-            "env": Timed.seconds, "repairs": Timed.repair_seconds, **spent}
+        spent["repairs"] = float("nan")
+    return {"setting": f"{n_envs}:{vec_env}", "steps": Timed.steps, "wall": wall, **spent}
 
 
 def main() -> None:
