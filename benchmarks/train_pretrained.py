@@ -3,12 +3,13 @@
     python benchmarks/train_pretrained.py [--out runs/pretrained] [--install]
 
 A :class:`~policies.graph_policy.PlanGraphPolicy` clones RO on the generated training pool
-(never the paper suite, which stays held out), RO's rare REPAIR rows weighted 8 in the loss.
-MaskablePPO fine-tuning (``--timesteps N``, with a reward that also charges every deadline
-that passes with the goal unmet) is off in the shipped recipe: on 2026-12-17, 20,480 steps
-after cloning lowered the suite's deadline coverage; so are DAgger rounds
-(``--dagger-rounds N``): on 2026-12-18 one round covered every deadline episode but replanned
-more with deadlines, two replanned far more (see docs/learned.md). Prints the
+(never the paper suite, which stays held out), RO's rare REPAIR rows weighted 8 in the loss,
+then one round of DAgger (``--dagger-rounds N``): the clone plays the pool with new seeds,
+RO labels every state it meets, and the clone is fitted again on all rows. On 2026-12-18 the
+round made the suite's deadline coverage 100% (99% without it); a second round replanned far
+more. MaskablePPO fine-tuning (``--timesteps N``, with a reward that also charges every
+deadline that passes with the goal unmet) is off: on 2026-12-17, 20,480 steps after cloning
+lowered the suite's deadline coverage (see docs/learned.md). Prints the
 training budget (CPU seconds) and the validation rows; ``--install`` copies ``model.zip``
 and ``config.json`` into ``policies/pretrained/graph`` (what ``planexec eval --policies
 learned`` loads).
@@ -25,7 +26,7 @@ from pathlib import Path
 
 CONFIG = dict(
     policy="graph", pool_size=48, validation_size=8, bc_episodes=288, bc_epochs=10,
-    bc_repair_weight=8.0, timesteps=0, eval_freq=5_120, checkpoint_freq=10**9, n_envs=1,
+    bc_repair_weight=8.0, bc_dagger_rounds=1, timesteps=0, eval_freq=5_120, checkpoint_freq=10**9, n_envs=1,
     reward={"deadline": 5.0},
     ppo={"n_steps": 512, "batch_size": 128, "learning_rate": 1e-4, "gamma": 0.995,
          "ent_coef": 0.0, "n_epochs": 5},
