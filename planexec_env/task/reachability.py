@@ -402,6 +402,8 @@ def _competing_goals(task: Task, static: _Actions, schedule: _Schedule, props: i
                      for k, x in enumerate(members) for y in members[k + 1:])}
     needs: Dict[int, Set[int]] = {}
     for g in open_goals:
+        if g in til_adds or g in schedule.layout.windows:
+            continue  # a TIL may give it: no achiever needed
         slots: Set[int] = set()
         for a in achievers[g]:
             own = [c for c in shared if a in bound[c]]
