@@ -61,8 +61,12 @@ def main() -> None:
     parser.add_argument("--tasks", type=int, default=8)
     parser.add_argument("--runs", type=int, default=3)
     args = parser.parse_args()
+    import torch
+
     import baselines
     import policies
+
+    torch.set_num_threads(1)  # single-sample forwards: a second thread only costs when busy
     from planexec_env.domains.delivery import resolve_stochastic
     from planexec_env.envs import DispatchEnv
     from policies.graph_policy import resize
