@@ -26,7 +26,8 @@ from pathlib import Path
 
 CONFIG = dict(
     policy="graph", pool_size=48, validation_size=8, bc_episodes=288, bc_epochs=10,
-    bc_repair_weight=8.0, bc_dagger_rounds=1, timesteps=0, eval_freq=5_120, checkpoint_freq=10**9, n_envs=1,
+    bc_repair_weight=8.0, bc_dagger_rounds=1, timesteps=0, eval_freq=5_120,
+    checkpoint_freq=10**9, n_envs=1,
     reward={"deadline": 5.0},
     ppo={"n_steps": 512, "batch_size": 128, "learning_rate": 1e-4, "gamma": 0.995,
          "ent_coef": 0.0, "n_epochs": 5},
