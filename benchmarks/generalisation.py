@@ -65,12 +65,12 @@ def main() -> None:
 
     import baselines
     import policies
-
-    torch.set_num_threads(1)  # single-sample forwards: a second thread only costs when busy
     from planexec_env.domains.delivery import resolve_stochastic
     from planexec_env.envs import DispatchEnv
     from policies.graph_policy import resize
     from training.evaluate import episode_seed, play_episode
+
+    torch.set_num_threads(1)  # single-sample forwards: a second thread only costs when busy
 
     began = time.perf_counter()
     tasks, nodes = large_tasks(args.tasks)

@@ -29,7 +29,7 @@ from typing import Dict, List, Optional, Sequence, cast
 from .kairos_planner import KairosPlanner
 from .lpg_planner import bounded_lpg
 from ..plans.time_triggered import TimeTriggeredPlan
-from .result import Planner, PlannerResult, PlanStatus
+from .result import Planner, PlannerResult, PlanStatus, checks_own_plans
 from .eliminate import eliminate_actions, shorten
 from .schedule import DEFAULT_EPSILON, separate
 from .validate import check_texts, validate_texts
@@ -39,7 +39,7 @@ def _checked(member, result: PlannerResult, domain_text: str, problem_text: str,
              epsilon: float) -> PlannerResult:
     """``result``, failed (CRASH) when its plan does not validate, unless the member checks
     its own plans."""
-    if not result.solved or result.plan is None or getattr(member, "checks_own_plans", False):
+    if not result.solved or result.plan is None or checks_own_plans(member):
         return result  # (a SOLVED result has a plan)
     check = check_texts(domain_text, problem_text, result.plan, epsilon)
     if check:

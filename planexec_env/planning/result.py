@@ -99,3 +99,9 @@ class Planner(Protocol):
 
     def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
                    epsilon: Optional[float] = None) -> PlannerResult: ...
+
+
+def checks_own_plans(planner) -> bool:
+    """Whether ``planner`` says every plan it returns is valid (``Planner.checks_own_plans``);
+    a planner without the attribute is checked by its callers."""
+    return bool(getattr(planner, "checks_own_plans", False))

@@ -15,6 +15,7 @@ from typing import List, Optional, Protocol, Sequence, Tuple, Union, cast
 import numpy as np
 
 from ..planning import PlanCache, PlannerResult, PlanStatus, TimeTriggeredPlan, make_planner
+from ..planning.result import checks_own_plans
 from ..planning.schedule import separate
 from ..planning.validate import check_texts, validate_texts
 from ..plans.graph import PlanContext
@@ -109,7 +110,7 @@ class PlannerRepairer:
         self.time_limit = time_limit
         self.cache = cache if cache is not None else PlanCache()
         self.epsilon = epsilon
-        self.validate_plans = (not getattr(self.planner, "checks_own_plans", False)
+        self.validate_plans = (not checks_own_plans(self.planner)
                                if validate_plans is None else validate_plans)
 
     def solve_raw(self, task: Task, domain_text: str, problem_text: str,

@@ -242,7 +242,8 @@ def unreachable_goals(task: Task, props: int, values, tils: Sequence[Tuple[float
     count of the goals that compete for one consumable proposition
     (:func:`_competing_goals`)."""
     static = _Actions.of(task)
-    window_props = frozenset(p for _, p, _ in tils) - static.adders
+    til_props = frozenset(p for _, p, _ in tils)
+    window_props = til_props - static.adders
     windows = _windows(props, tils, window_props)
     til_adds: Dict[int, float] = {}
     for t, p, value in tils:
@@ -257,9 +258,9 @@ def unreachable_goals(task: Task, props: int, values, tils: Sequence[Tuple[float
         return _lost_text(task, lost, "no relaxed schedule reaches ", tils)
     if not strong:
         return None
-    groups = temporal_groups(task, props, frozenset(p for _, p, _ in tils))
+    groups = temporal_groups(task, props, til_props)
     for _ in range(3 if windows else 0):  # without windows every start is reached anyway
-        bounds = _pair_bounds(task, static, schedule, props, til_adds, groups)
+        bounds = _pair_bounds(static, schedule, props, til_adds, groups)
         if bounds is None:
             break
         schedule = _Schedule(layout, initial, til_adds, bounds)
@@ -279,7 +280,7 @@ def _lost_text(task: Task, lost: Sequence[int], head: str, tils, tail: str = "")
             + tail + " (deletes ignored, shortest durations)")
 
 
-def _pair_bounds(task: Task, static: _Actions, schedule: _Schedule, props: int,
+def _pair_bounds(static: _Actions, schedule: _Schedule, props: int,
                  til_adds: Dict[int, float], groups: Sequence[FrozenSet[int]]
                  ) -> Optional[List[float]]:
     """Later earliest starts, where an action needs at its start a proposition ``f1`` that

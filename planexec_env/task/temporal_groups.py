@@ -15,20 +15,10 @@ member holds at any time.
 
 from __future__ import annotations
 
-from collections import defaultdict
-from typing import Dict, FrozenSet, List, Tuple
+from typing import FrozenSet, Tuple
 
 from .model import Task, derived
-
-
-def _members_by_candidate(task: Task) -> List[FrozenSet[int]]:
-    found: Dict[Tuple[str, int, Tuple[str, ...]], List[int]] = defaultdict(list)
-    for i, prop in enumerate(task.propositions):
-        words = prop.strip("()").split()
-        pred, args = words[0], tuple(words[1:])
-        for j in range(len(args)):
-            found[(pred, j, args[:j] + args[j + 1:])].append(i)
-    return [frozenset(v) for v in found.values() if len(v) >= 2]
+from .sas import _candidate_groups
 
 
 def _moves_the_token(task: Task, group: FrozenSet[int]) -> bool:
@@ -53,7 +43,8 @@ def _moves_the_token(task: Task, group: FrozenSet[int]) -> bool:
 
 def _token_groups(task: Task) -> Tuple[FrozenSet[int], ...]:
     """The candidates whose every action moves the token (state-independent part)."""
-    return tuple(g for g in _members_by_candidate(task) if _moves_the_token(task, g))
+    return tuple(frozenset(g) for g in _candidate_groups(task).values()
+                 if _moves_the_token(task, frozenset(g)))
 
 
 def temporal_groups(task: Task, props: int, til_props: FrozenSet[int]
