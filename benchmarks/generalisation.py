@@ -6,9 +6,10 @@ Generated Robot Delivery tasks larger than the training pool and the paper suite
 8 machines, 12 locations, 6 orders, and 4 robots / 6 machines / 10 locations / 5 orders),
 kept when their initial plan has 65-128 nodes. The learned model (a PlanGraphPolicy, whose
 weights do not depend on the layout) runs on these plans through
-:func:`policies.graph_policy.resize`; RO runs in the evaluation's env (REPAIR always allowed),
-the model in its own training settings (``LearnedPolicy.env_kwargs``). The same env seeds for
-both (common random numbers). Prints a markdown table.
+:meth:`~policies.learned.LearnedPolicy.fit` (a multi-agent model in the parallel env); RO runs
+in the evaluation's env (REPAIR always allowed), the model in its own training settings
+(``LearnedPolicy.env_kwargs``). The same env seeds for both (common random numbers). Prints a
+markdown table.
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ def main() -> None:
     import policies
     from planexec_env.domains.delivery import resolve_stochastic
     from planexec_env.envs import DispatchEnv
-    from policies.graph_policy import resize
+    from planexec_env.envs.parallel import DispatchParallelEnv
     from training.evaluate import episode_seed, play_episode
 
     torch.set_num_threads(1)  # single-sample forwards: a second thread only costs when busy
@@ -81,10 +82,9 @@ def main() -> None:
     ro_env = DispatchEnv(tasks, **common)
     settings = {k: v for k, v in learned.env_kwargs.items()
                 if k in ("repair_when",)}
-    learned_env = DispatchEnv(tasks, symbolic_info=False, **common, **settings)
-    learned.model = resize(learned.model, learned_env.observation_space,
-                           learned_env.action_space)
-    learned.bind(learned_env)
+    learned_env = (DispatchParallelEnv if learned.multi_agent else DispatchEnv)(
+        tasks, symbolic_info=False, **common, **settings)
+    learned.fit(learned_env)  # the same weights on the larger layout
     ro = baselines.make("ro", ro_env)
     rows = {}
     for name, policy, env in (("RO", ro, ro_env), ("learned", learned, learned_env)):

@@ -2,14 +2,17 @@
 
     python benchmarks/train_pretrained.py [--out runs/pretrained] [--install]
 
-A :class:`~policies.graph_policy.PlanGraphPolicy` clones RO on the generated training pool
-(never the paper suite, which stays held out), RO's rare REPAIR rows weighted 8 in the loss,
-then one round of DAgger (``--dagger-rounds N``): the clone plays the pool with new seeds,
-RO labels every state it meets, and the clone is fitted again on all rows. On 2026-12-18 the
-round made the suite's deadline coverage 100% (99% without it); a second round replanned far
-more. MaskablePPO fine-tuning (``--timesteps N``, with a reward that also charges every
-deadline that passes with the goal unmet) is off: on 2026-12-17, 20,480 steps after cloning
-lowered the suite's deadline coverage (see docs/learned.md). Prints the
+A :class:`~policies.graph_policy.PlanGraphPolicy`, shared by the robots of the PettingZoo
+env (each scores the nodes it owns; ``--single-agent``: one policy over the single-agent env),
+clones RO on the generated training pool (never the paper suite, which stays held out), RO's
+rare REPAIR rows weighted 8 in the loss, then one round of DAgger (``--dagger-rounds N``): the
+clone plays the pool with new seeds, RO labels every state it meets, and the clone is fitted
+again on all rows. On 2026-12-18 the round made the suite's deadline coverage 100% (99%
+without it); a second round replanned far more. The shared policy replans less than the
+single-agent one (0.14/0.17/0.20 per success against 0.14/0.18/0.22). MaskablePPO fine-tuning
+(``--timesteps N``, with a reward that also charges every deadline that passes with the goal
+unmet) is off: on 2026-12-17, 20,480 steps after cloning lowered the suite's deadline coverage
+(see docs/learned.md). Prints the
 training budget (CPU seconds) and the validation rows; ``--install`` copies ``model.zip``
 and ``config.json`` into ``policies/pretrained/graph`` (what ``planexec eval --policies
 learned`` loads).
@@ -26,7 +29,7 @@ from pathlib import Path
 
 CONFIG = dict(
     policy="graph", pool_size=48, validation_size=8, bc_episodes=288, bc_epochs=10,
-    bc_repair_weight=8.0, bc_dagger_rounds=1, timesteps=0, eval_freq=5_120,
+    bc_repair_weight=8.0, bc_dagger_rounds=1, timesteps=0, multi_agent=True, eval_freq=5_120,
     checkpoint_freq=10**9, n_envs=1,
     reward={"deadline": 5.0},
     ppo={"n_steps": 512, "batch_size": 128, "learning_rate": 1e-4, "gamma": 0.995,
@@ -50,14 +53,15 @@ def main() -> None:
                         default=CONFIG.get("bc_dagger_rounds", 0),
                         help="DAgger rounds after cloning: the clone plays the pool, RO "
                              "labels its states, cloning again on everything")
-    parser.add_argument("--multi-agent", action="store_true",
-                        help="the shared per-robot policy over the parallel env instead")
+    parser.add_argument("--single-agent", action="store_true",
+                        help="one policy for the whole team over the single-agent env instead "
+                             "of the shipped shared per-robot policy over the parallel env")
     args = parser.parse_args()
     from training.train import TrainConfig, train
 
     began, cpu = time.perf_counter(), cpu_seconds()
     train(TrainConfig(out=args.out, progress=False,
-                      **dict(CONFIG, timesteps=args.timesteps, multi_agent=args.multi_agent,
+                      **dict(CONFIG, timesteps=args.timesteps, multi_agent=not args.single_agent,
                              bc_dagger_rounds=args.dagger_rounds)))
     wall, used = time.perf_counter() - began, cpu_seconds() - cpu
     out = Path(args.out)

@@ -11,13 +11,16 @@ import json
 from pathlib import Path
 from typing import Dict, Optional, Union
 
+import numpy as np
+
 
 class LearnedPolicy:
     """A MaskablePPO model acting through ``env.step`` with the env's action mask.
 
     ``bind(env)`` attaches the (unwrapped) DispatchEnv whose masks it reads; ``act`` is then
-    the model's deterministic masked choice. For DispatchParallelEnv, a parameter-shared
-    model acts for every agent (:meth:`act_parallel`).
+    the model's deterministic masked choice. A multi-agent model (``multi_agent``) is bound to
+    a DispatchParallelEnv, and the parameter-shared model acts for every agent
+    (:meth:`act_parallel`). ``fit(env)`` binds a plan-graph model to an env of another size.
     """
 
     name = "learned"
@@ -44,15 +47,42 @@ class LearnedPolicy:
         return bool(self.config.get("train", {}).get("multi_agent", False))
 
     def bind(self, env) -> "LearnedPolicy":
-        """Binds the policy to ``env`` (a wrapped env is unwrapped: the policy reads its
-        action masks)."""
+        """Binds the policy to ``env``: a DispatchEnv (a wrapped env is unwrapped: the policy
+        reads its action masks) for a single-agent model, a DispatchParallelEnv for a
+        multi-agent one."""
         env = getattr(env, "unwrapped", env)
-        if env.observation_space != self.model.observation_space and not self.multi_agent:
+        observation_space, _ = self._spaces_of(env)
+        if observation_space != self.model.observation_space:
             raise ValueError(f"the env's observation space differs from the model's "
                              f"({self.path or 'in memory'}); build the env with "
-                             f"policy.env_kwargs")
+                             f"policy.env_kwargs, or fit(env) a plan-graph model")
         self.env = env
         return self
+
+    def fit(self, env) -> "LearnedPolicy":
+        """Binds the policy to ``env`` of any layout (more nodes, edges or robots than it
+        was trained on): a :class:`~policies.graph_policy.PlanGraphPolicy` keeps its weights
+        on ``env``'s spaces (:func:`~policies.graph_policy.resize`)."""
+        from policies.graph_policy import resize
+
+        env = getattr(env, "unwrapped", env)
+        observation_space, action_space = self._spaces_of(env)
+        if observation_space != self.model.observation_space:
+            self.model = resize(self.model, observation_space, action_space)
+        return self.bind(env)
+
+    def _spaces_of(self, env):
+        """(observation space, action space) of one agent of ``env``, as the model sees them."""
+        is_parallel = callable(env.observation_space)  # PettingZoo: a space per agent
+        if is_parallel != self.multi_agent:
+            kind = "multi-agent" if self.multi_agent else "single-agent"
+            wanted = "DispatchParallelEnv" if self.multi_agent else "DispatchEnv"
+            raise ValueError(f"a {kind} model ({self.path or 'in memory'}) runs in a "
+                             f"{wanted}, not in {type(env).__name__}")
+        if not is_parallel:
+            return env.observation_space, env.action_space
+        agent = env.possible_agents[0]
+        return env.observation_space(agent)["observation"], env.action_space(agent)
 
     def reset(self) -> None:
         pass
@@ -67,14 +97,22 @@ class LearnedPolicy:
         return int(action)
 
     def act_parallel(self, observations: dict) -> Dict[str, int]:
-        """Joint action: each agent's own observation and mask through the shared model."""
-        actions = {}
+        """Joint action: each agent's own observation and mask through the shared model, in
+        one batch; an agent whose mask allows one action takes it without a forward pass."""
+        actions, asking = {}, []
         for agent, o in observations.items():
-            action, _ = self.model.predict(o["observation"],
-                                           action_masks=o["action_mask"].astype(bool),
-                                           deterministic=True)
-            actions[agent] = int(action)
-        return actions
+            allowed = np.flatnonzero(o["action_mask"])
+            if len(allowed) == 1:
+                actions[agent] = int(allowed[0])
+            else:
+                asking.append(agent)
+        if asking:
+            batch = {key: np.stack([observations[a]["observation"][key] for a in asking])
+                     for key in observations[asking[0]]["observation"]}
+            masks = np.stack([observations[a]["action_mask"] for a in asking]).astype(bool)
+            chosen, _ = self.model.predict(batch, action_masks=masks, deterministic=True)
+            actions.update({a: int(c) for a, c in zip(asking, chosen)})
+        return {agent: actions[agent] for agent in observations}
 
 
 def model_file(path: Union[str, Path]) -> Path:

@@ -7,7 +7,7 @@ import pytest
 
 import policies
 from policies.learned import model_file
-from training.evaluate import EvalConfig, run_sweep
+from training.evaluate import EvalConfig, play_episode, run_sweep
 from training.results import ResultsStore
 from training.tables import label
 
@@ -40,20 +40,26 @@ def test_the_shipped_model_acts_inside_planexec_eval(tmp_path):
 @pytest.mark.parametrize("max_nodes", [74, 160])
 def test_the_shipped_model_runs_on_two_plan_sizes(max_nodes):
     from planexec_env.envs import make_delivery_env
-    from policies.graph_policy import resize
+    from planexec_env.envs.parallel import parallel_env
 
     learned = policies.load(policies.PRETRAINED)
     kwargs = {**learned.env_kwargs, "max_nodes": max_nodes,
               "max_edges": 2 * learned.env_kwargs["max_edges"]}
-    env = make_delivery_env("paper", task="delivery_01", symbolic_info=False, **kwargs)
-    learned.model = resize(learned.model, env.observation_space, env.action_space)
-    learned.bind(env)
-    obs, info = env.reset(seed=0)
-    for _ in range(60):
-        mask = env.action_masks()
-        action = learned.act(obs, info)
-        assert mask[action]
-        obs, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            break
-    assert np.isfinite(info["clock"])
+    build = parallel_env if learned.multi_agent else make_delivery_env
+    env = build(suite="paper", task="delivery_01", symbolic_info=False, **kwargs)
+    learned.fit(env)
+    episode = play_episode(learned, env, "delivery_01", seed=0)
+    assert episode.invalid == 0
+    assert episode.steps > 0 and episode.info["actions_executed"] > 0
+    assert np.isfinite(episode.info["clock"])
+
+
+def test_a_model_of_one_kind_refuses_the_other_kind_of_env():
+    from planexec_env.envs import make_delivery_env
+    from planexec_env.envs.parallel import parallel_env
+
+    learned = policies.load(policies.PRETRAINED)
+    other = make_delivery_env if learned.multi_agent else parallel_env
+    env = other(suite="paper", task="delivery_01", symbolic_info=False, **learned.env_kwargs)
+    with pytest.raises(ValueError, match="runs in a Dispatch"):
+        learned.bind(env)

@@ -118,13 +118,14 @@ def _file_sha(path: Optional[Path]) -> Optional[str]:
 
 
 def code_sha() -> str:
-    """A digest of the packages' sources and data (code, domains, models, suite): results of
+    """A digest of the packages' sources and data (code, domains, stochastic models, suite,
+    shipped weights): results of
     other code never mix into a table."""
     root = Path(__file__).resolve().parent.parent
     digest = hashlib.sha256()
     for package in ("planexec_env", "baselines", "policies", "training"):
         for path in sorted((root / package).rglob("*")):
-            if path.suffix in (".py", ".pddl", ".toml", ".json") and path.is_file():
+            if path.suffix in (".py", ".pddl", ".toml", ".json", ".zip") and path.is_file():
                 digest.update(str(path.relative_to(root)).encode())
                 digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
@@ -276,7 +277,7 @@ class EpisodeRunner:
         if name not in self._policies:
             env = self._env_for(name)
             if is_learned(name) and _learned(name).multi_agent:
-                policy = _learned(name)
+                policy = _learned(name).bind(env)
             else:
                 policy = make_policy(name, env, self.config.policy_options.get(name))
             self._policies[name] = (policy, env)

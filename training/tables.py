@@ -171,22 +171,23 @@ def causes_markdown(cells: Sequence[Cell]) -> str:
 
 def terminal(cells: Sequence[Cell]) -> str:
     titles = {g: t for g, t, _ in GROUPS}
-    head = (f"{'tasks':<24} {'policy':<10} {'runs':>4}  {'coverage':>15}  {'replans':>11}  "
+    w = max([10] + [len(label(c.policy)) for c in cells])
+    head = (f"{'tasks':<24} {'policy':<{w}} {'runs':>4}  {'coverage':>15}  {'replans':>11}  "
             f"{'actions':>13}  {'GAT':>7}")
     out = [head, "-" * len(head)]
     for c in cells:
         paper = c.paper or (None, None, None)
-        out.append(f"{titles[c.group]:<24} {label(c.policy):<10} {c.runs:>4}  "
+        out.append(f"{titles[c.group]:<24} {label(c.policy):<{w}} {c.runs:>4}  "
                    f"{_fmt(c.coverage, 'coverage'):>6} ({_fmt(paper[0], 'coverage'):>5})  "
                    f"{_fmt(c.replans, 'mean'):>4} ({_fmt(paper[1], 'mean'):>4})  "
                    f"{_fmt(c.actions, 'mean'):>5} ({_fmt(paper[2], 'mean'):>5})  "
                    f"{_fmt(c.gat, 'mean'):>7}")
     out.append("ours (paper 000, Table 4a); replans/actions/GAT over successful runs")
     out.append("")
-    out.append(f"{'replans by cause':<35} " + " ".join(f"{t:>18}" for _, t in CAUSES))
+    out.append(f"{'replans by cause':<{25 + w}} " + " ".join(f"{t:>18}" for _, t in CAUSES))
     for c in cells:
         values = dict(c.causes)
-        out.append(f"{titles[c.group]:<24} {label(c.policy):<10} " +
+        out.append(f"{titles[c.group]:<24} {label(c.policy):<{w}} " +
                    " ".join(f"{_fmt(values.get(k, math.nan), 'mean'):>18}" for k, _ in CAUSES))
     return "\n".join(out)
 
