@@ -102,6 +102,36 @@ def test_repair_weight_must_be_positive(setting, demos):
     pool, env_kwargs = setting
     with pytest.raises(ValueError, match="repair_weight"):
         behaviour_clone(_model(pool, env_kwargs), demos, epochs=1, repair_weight=0.0)
+    with pytest.raises(ValueError, match="repair_rows"):
+        behaviour_clone(_model(pool, env_kwargs), demos, epochs=1, repair_rows="all")
+
+
+@pytest.mark.parametrize("repair_rows, expected", [("label", "repair"), ("offered", "node")])
+def test_repair_weight_goes_to_the_rows_it_names(setting, demos, repair_rows, expected):
+    """One state three times, REPAIR and a node allowed: labelled REPAIR once and the node
+    twice. Weighted 8 on the REPAIR label, REPAIR wins (8 against 2); weighted 8 on every row
+    that offers REPAIR, the node wins (8 against 16)."""
+    import torch as th
+
+    pool, env_kwargs = setting
+    repair, node = demos.masks.shape[1] - 1, 0
+    one = Demonstrations(
+        obs={k: np.repeat(v[:1], 3, axis=0) for k, v in demos.obs.items()},
+        masks=np.zeros((3, demos.masks.shape[1]), dtype=bool),
+        actions=np.array([repair, node, node]), teacher_actions=np.array([repair, node, node]),
+        valid=np.ones(3, dtype=bool), returns=np.zeros(3, dtype=np.float32),
+        episode=np.zeros(3, dtype=np.int64), agent=np.zeros(3, dtype=np.int64))
+    one.masks[:, [node, repair]] = True
+    model = _model(pool, env_kwargs)
+    behaviour_clone(model, one, epochs=60, batch_size=3, lr=1e-2, fit_value=False,
+                    repair_weight=8.0, repair_rows=repair_rows, seed=0)
+    obs = {k: th.as_tensor(v[:1]) for k, v in one.obs.items()}
+    with th.no_grad():
+        probs = model.policy.get_distribution(obs, action_masks=one.masks[:1]).distribution.probs
+    chosen = int(probs.argmax())
+    assert chosen == (repair if expected == "repair" else node)
+    share = 8 / 10 if repair_rows == "label" else 8 / 24   # the weighted likelihood's optimum
+    assert float(probs[0, repair]) == pytest.approx(share, abs=0.05)
 
 
 def test_behaviour_cloning_serves_the_plan_graph_policy(setting, demos):

@@ -403,17 +403,20 @@ def cached_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teacher
 def behaviour_clone(model, dataset: Demonstrations, epochs: int = 10, batch_size: int = 256,
                     lr: float = 1e-3, *, value_coef: float = 0.5, fit_value: bool = True,
                     ent_coef: float = 0.0, max_grad_norm: Optional[float] = None,
-                    repair_weight: float = 1.0, seed: int = 0,
+                    repair_weight: float = 1.0, repair_rows: str = "label", seed: int = 0,
                     progress: bool = False) -> List[Dict[str, float]]:
     """Supervised cloning of ``dataset``'s labels into ``model.policy`` (any sb3-contrib
     MaskableActorCriticPolicy: only ``evaluate_actions`` and ``get_distribution`` are used).
 
     Each epoch minimises ``-log pi(label | obs, mask)`` over shuffled minibatches of the valid
     rows (a mean weighted 1 per row, ``repair_weight`` for a row whose label is REPAIR, the
-    last action; Adam, its own optimizer: PPO's is untouched), plus ``value_coef`` times the
-    squared error of the value head to the teacher's discounted returns when ``fit_value`` (so that
-    PPO fine-tuning starts from a critic of the cloned behaviour), minus ``ent_coef`` times the
-    entropy. Returns one dict per epoch: ``loss``, ``policy_loss``, ``value_loss`` (minibatch
+    last action, or with ``repair_rows="offered"`` for every row whose mask offers REPAIR
+    beside another action, whatever its label: the states where repairing or not is decided,
+    so that the teacher's "retry, do not repair" weighs as much as its REPAIR; Adam, its own
+    optimizer: PPO's is untouched), plus ``value_coef`` times the squared error of the value
+    head to the teacher's discounted returns when ``fit_value`` (so that PPO fine-tuning
+    starts from a critic of the cloned behaviour), minus ``ent_coef`` times the entropy.
+    Returns one dict per epoch: ``loss``, ``policy_loss``, ``value_loss`` (minibatch
     means over the epoch), ``accuracy``: after the epoch, the share of valid rows whose
     argmax masked action (the policy's deterministic choice) is the label, and
     ``choice_accuracy``: the same over the rows whose mask allows more than one action (where
@@ -423,6 +426,8 @@ def behaviour_clone(model, dataset: Demonstrations, epochs: int = 10, batch_size
     if epochs < 0 or batch_size < 1 or not lr > 0 or not repair_weight > 0:
         raise ValueError("epochs >= 0, batch_size >= 1, lr > 0 and repair_weight > 0 are "
                          "needed")
+    if repair_rows not in ("label", "offered"):
+        raise ValueError(f"repair_rows must be 'label' or 'offered', got {repair_rows!r}")
     policy = model.policy
     device = policy.device
     keep = np.flatnonzero(dataset.valid)
@@ -434,8 +439,12 @@ def behaviour_clone(model, dataset: Demonstrations, epochs: int = 10, batch_size
     masks = th.as_tensor(dataset.masks[keep], device=device)
     actions = th.as_tensor(dataset.actions[keep], device=device)
     returns = th.as_tensor(dataset.returns[keep], dtype=th.float32, device=device)
-    weights = th.where(actions == dataset.masks.shape[1] - 1,
-                       th.tensor(float(repair_weight), device=device),
+    repair = dataset.masks.shape[1] - 1
+    if repair_rows == "label":
+        heavy = actions == repair
+    else:
+        heavy = masks[:, repair].bool() & (masks.sum(dim=1) > 1)
+    weights = th.where(heavy, th.tensor(float(repair_weight), device=device),
                        th.tensor(1.0, device=device))
     optimizer = th.optim.Adam(policy.parameters(), lr=lr)
     n = keep.size

@@ -84,6 +84,8 @@ class TrainConfig:
     bc_dagger_rounds: int = 0       # DAgger rounds after cloning, bc_episodes each
     bc_repair_weight: float = 1.0   # the loss weight of RO's REPAIR rows (rare, and costly
                                     # to miss: a learner that never repairs waits instead)
+    bc_repair_rows: str = "label"   # which rows get it: labelled REPAIR, or "offered": every
+                                    # row whose mask offers REPAIR beside another action
     torch_threads: int = 1          # torch's intra-op threads (0: torch's default, one per
                                     # core). One: a second thread makes the single-sample
                                     # forwards of rollouts and DAgger 100x slower as soon as
@@ -340,7 +342,8 @@ def imitate(config: TrainConfig, model, pool, validation, env_kwargs: dict, base
                                   progress=config.progress)
     clone = dict(epochs=config.bc_epochs, batch_size=config.bc_batch_size, lr=config.bc_lr,
                  value_coef=config.bc_value_coef, fit_value=config.bc_value_coef > 0,
-                 repair_weight=config.bc_repair_weight, seed=config.seed)
+                 repair_weight=config.bc_repair_weight, repair_rows=config.bc_repair_rows,
+                 seed=config.seed)
     history = [dict(row, round=0) for row in behaviour_clone(model, demos, **clone)]
     rounds = [demos.stats]
     for r in range(1, config.bc_dagger_rounds + 1):
