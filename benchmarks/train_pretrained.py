@@ -15,7 +15,8 @@ unmet) is off: on 2026-12-17, 20,480 steps after cloning lowered the suite's dea
 (see docs/learned.md). Prints the
 training budget (CPU seconds) and the validation rows; ``--install`` copies ``model.zip``
 and ``config.json`` into ``policies/pretrained/graph`` (what ``planexec eval --policies
-learned`` loads).
+learned`` loads; with ``--single-agent``: ``policies/pretrained/graph_single``,
+``--policies learned_single``).
 """
 
 from __future__ import annotations
@@ -73,7 +74,7 @@ def main() -> None:
     if args.install:
         import policies
 
-        target = Path(policies.PRETRAINED)
+        target = Path(policies.PRETRAINED_SINGLE if args.single_agent else policies.PRETRAINED)
         target.mkdir(parents=True, exist_ok=True)
         for name in ("model.zip", "config.json", "eval.csv", "bc.csv", "curves.png"):
             if (out / name).exists():

@@ -54,8 +54,13 @@ def load(path):
     return _load(path)
 
 
-#: The shipped pretrained dispatcher (``planexec eval --policies learned``): a run folder
+#: The shipped pretrained dispatcher (``planexec eval --policies learned``): a run folder;
+#: the shared multi-agent policy (it runs in the PettingZoo env)
 PRETRAINED = Path(__file__).parent / "pretrained" / "graph"
+#: The shipped single-agent version of its recipe (``--policies learned_single``)
+PRETRAINED_SINGLE = Path(__file__).parent / "pretrained" / "graph_single"
+#: The shipped models by their policy names in ``planexec eval``
+SHIPPED = {"learned": PRETRAINED, "learned_single": PRETRAINED_SINGLE}
 
 
 def __getattr__(name: str):
@@ -66,4 +71,5 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["LoadedPolicy", "ParallelPolicy", "PlanGraphPolicy", "Policy", "PRETRAINED", "load"]
+__all__ = ["LoadedPolicy", "ParallelPolicy", "PlanGraphPolicy", "Policy", "PRETRAINED",
+           "PRETRAINED_SINGLE", "SHIPPED", "load"]

@@ -46,7 +46,7 @@ from planexec_env.errors import StochasticModelError
 from planexec_env.planning import PLANNERS, plan_task
 from planexec_env.sim import StochasticModel
 from planexec_env.task import sexpr
-from policies import PRETRAINED
+from policies import SHIPPED
 from policies import load as load_policy
 from policies.learned import model_file
 
@@ -153,14 +153,15 @@ LEARNED = "learned:"
 
 def is_learned(name: str) -> bool:
     """Whether ``name`` is a learned policy: ``learned`` (the shipped pretrained model,
-    ``policies.PRETRAINED``) or ``learned:PATH``."""
-    return name == "learned" or name.startswith(LEARNED)
+    ``policies.PRETRAINED``), ``learned_single`` (its single-agent version) or
+    ``learned:PATH``."""
+    return name in SHIPPED or name.startswith(LEARNED)
 
 
 def learned_path(name: str) -> str:
     """The run folder or model file of a learned policy's name."""
-    if name == "learned":
-        return str(PRETRAINED)
+    if name in SHIPPED:
+        return str(SHIPPED[name])
     return name[len(LEARNED):]
 
 
@@ -190,7 +191,8 @@ def check_policy_name(name: str) -> None:
             raise ValueError(f"policy {name!r}: {model}: no such model file")
     elif name not in baselines.BASELINES:
         raise ValueError(f"unknown policy {name!r}; choose from "
-                         f"{', '.join(sorted(baselines.BASELINES))}, learned or learned:PATH")
+                         f"{', '.join(sorted(baselines.BASELINES))}, {', '.join(SHIPPED)} or "
+                         f"learned:PATH")
 
 
 @dataclass

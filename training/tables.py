@@ -68,6 +68,8 @@ def label(policy: str) -> str:
     or the run folder of a learned model."""
     if policy == "learned":
         return "learned (ours)"
+    if policy == "learned_single":
+        return "learned single-agent (ours)"
     if policy.startswith("learned:"):
         path = policy[len("learned:"):].rstrip("/")
         if path.endswith(".zip"):
