@@ -316,6 +316,30 @@ def test_repair_when_needed_is_not_offered_again_in_the_state_a_repair_left():
     assert repairs >= 5   # the check ran
 
 
+@pytest.mark.parametrize("repair_when", ["needed", "always"])
+def test_repair_when_needed_offers_only_repair_once_the_plan_broke_and_nothing_runs(repair_when):
+    """A broken temporal network (an executed time violated a constraint) starts no node again;
+    once nothing runs either, WAIT could only let exogenous events pass until the time limit,
+    so ``repair_when="needed"`` offers REPAIR alone. The break is made by hand: an impossible
+    constraint (lb > ub) at t=0 of a Delivery task, where the machines' exogenous events make
+    WAIT valid. ``"always"`` keeps WAIT (the scripted baselines' env is unchanged)."""
+    from planexec_env.envs import make_delivery_env
+
+    env = make_delivery_env("paper", task="delivery_00", repair_when=repair_when,
+                            symbolic_info=False)
+    env.reset(seed=0)
+    ex = env.executor
+    assert not ex.world.running and env.action_masks()[env.WAIT] == 1
+    assert not ex.stn.add_constraint(0, 1, 10.0, 5.0)
+    ex._version += 1  # what the executor does after any change (the envs' caches)
+    mask = env.action_masks()
+    assert not mask[:env.WAIT].any() and mask[env.REPAIR] == 1
+    assert mask[env.WAIT] == (0 if repair_when == "needed" else 1)
+    _, _, _, _, info = env.step(env.REPAIR)
+    assert not info["invalid_action"] and info["replans"] == 1
+    assert env.executor.stn.consistent
+
+
 def test_wait_is_masked_when_it_could_only_end_the_episode():
     """At t=0 with nothing executing and no event or start time ahead, WAIT is not offered
     (it would end a solvable episode as a dead end); once an action runs, it is."""

@@ -106,7 +106,9 @@ class DispatchEnv(gym.Env):
     allows it only when a replanning trigger was raised since the last dispatch, or when
     nothing can be dispatched and nothing is executing, and never in the very state a REPAIR
     left (the repairer is deterministic: it would give the same plan again) unless nothing
-    else is valid. An invalid
+    else is valid; and, when nothing is executing and an executed time has broken the plan's
+    temporal network (no node of a broken plan starts again), offers REPAIR and not WAIT,
+    which could only let the clock run to the time limit. An invalid
     action is a no-op with a penalty and ``info["invalid_action"] = True``.
 
     ## Observation Space
@@ -528,9 +530,11 @@ class DispatchEnv(gym.Env):
             if self.repair_when == "needed":
                 # a trigger since the last dispatch, or nothing to dispatch or run; never the
                 # state the last REPAIR left (the same repair again)
-                needed = ex.has_recent_triggers or (
-                    not np.count_nonzero(out[:self.max_nodes]) and not ex.world.running)
+                idle = not np.count_nonzero(out[:self.max_nodes]) and not ex.world.running
+                needed = ex.has_recent_triggers or idle
                 out[self.REPAIR] = needed and (id(ex), ex.state_key) != self._repaired_key
+                if idle and not ex.stn.consistent:
+                    out[self.WAIT] = 0  # a broken plan starts no node again: only REPAIR helps
             if not np.count_nonzero(out):
                 out[self.REPAIR] = 1  # nothing else is valid
         out.flags.writeable = False
