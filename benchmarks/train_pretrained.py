@@ -4,19 +4,22 @@
 
 A :class:`~policies.graph_policy.PlanGraphPolicy`, shared by the robots of the PettingZoo
 env (each scores the nodes it owns; ``--single-agent``: one policy over the single-agent env),
-clones RO on the generated training pool (never the paper suite, which stays held out), RO's
-rare REPAIR rows weighted 8 in the loss, then one round of DAgger (``--dagger-rounds N``): the
+clones RO on the generated training pool (never the paper suite, which stays held out), the
+rows where REPAIR is offered beside another action weighted 8 in the loss (RO's REPAIRs and
+its "retry, do not repair" alike), then one round of DAgger (``--dagger-rounds N``): the
 clone plays the pool with new seeds, RO labels every state it meets, and the clone is fitted
 again on all rows. On 2026-12-18 the round made the suite's deadline coverage 100% (99%
-without it); a second round replanned far more. The shared policy replans less than the
-single-agent one (0.14/0.17/0.20 per success against 0.14/0.18/0.22). MaskablePPO fine-tuning
+without it); a second round replanned far more. The shared policy with the decision rows
+weighted replans less than the single-agent one (0.14/0.153/0.20 per success against
+0.14/0.18/0.22) and than the shared one weighted on the labels (0.14/0.167/0.20). MaskablePPO
+fine-tuning
 (``--timesteps N``, with a reward that also charges every deadline that passes with the goal
 unmet) is off: on 2026-12-17, 20,480 steps after cloning lowered the suite's deadline coverage
 (see docs/learned.md). Prints the
 training budget (CPU seconds) and the validation rows; ``--install`` copies ``model.zip``
 and ``config.json`` into ``policies/pretrained/graph`` (what ``planexec eval --policies
 learned`` loads; with ``--single-agent``: ``policies/pretrained/graph_single``,
-``--policies learned_single``).
+``--policies learned_single``, which was trained with ``--single-agent --repair-rows label``).
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ from pathlib import Path
 
 CONFIG = dict(
     policy="graph", pool_size=48, validation_size=8, bc_episodes=288, bc_epochs=10,
-    bc_repair_weight=8.0, bc_dagger_rounds=1, timesteps=0, multi_agent=True, eval_freq=5_120,
+    bc_repair_weight=8.0, bc_repair_rows="offered", bc_dagger_rounds=1, timesteps=0,
+    multi_agent=True, eval_freq=5_120,
     checkpoint_freq=10**9, n_envs=1,
     reward={"deadline": 5.0},
     ppo={"n_steps": 512, "batch_size": 128, "learning_rate": 1e-4, "gamma": 0.995,
@@ -54,6 +58,9 @@ def main() -> None:
                         default=CONFIG.get("bc_dagger_rounds", 0),
                         help="DAgger rounds after cloning: the clone plays the pool, RO "
                              "labels its states, cloning again on everything")
+    parser.add_argument("--repair-rows", choices=("label", "offered"),
+                        default=CONFIG["bc_repair_rows"],
+                        help="the rows the REPAIR weight goes to (learned_single: label)")
     parser.add_argument("--single-agent", action="store_true",
                         help="one policy for the whole team over the single-agent env instead "
                              "of the shipped shared per-robot policy over the parallel env")
@@ -63,6 +70,7 @@ def main() -> None:
     began, cpu = time.perf_counter(), cpu_seconds()
     train(TrainConfig(out=args.out, progress=False,
                       **dict(CONFIG, timesteps=args.timesteps, multi_agent=not args.single_agent,
+                             bc_repair_rows=args.repair_rows,
                              bc_dagger_rounds=args.dagger_rounds)))
     wall, used = time.perf_counter() - began, cpu_seconds() - cpu
     out = Path(args.out)
