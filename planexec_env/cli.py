@@ -187,7 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
                                      "print paper 000's Table 4a")
     ev.add_argument("--suite", default="paper")
     ev.add_argument("--policies", type=_names, default=("ro", "rp"),
-                    help="comma-separated (default ro,rp)")
+                    help="comma-separated baselines (ro, rp, ...), learned (the shipped "
+                         "shared policy), learned_single, learned:DIR (default ro,rp)")
     ev.add_argument("--runs", type=_positive_int, default=3, help="runs per task and policy")
     ev.add_argument("--full", action="store_true", help="the paper's 10 runs per task")
     ev.add_argument("--tasks", type=_names,

@@ -119,8 +119,7 @@ def _file_sha(path: Optional[Path]) -> Optional[str]:
 
 def code_sha() -> str:
     """A digest of the packages' sources and data (code, domains, stochastic models, suite,
-    shipped weights): results of
-    other code never mix into a table."""
+    shipped weights): results of other code never mix into a table."""
     root = Path(__file__).resolve().parent.parent
     digest = hashlib.sha256()
     for package in ("planexec_env", "baselines", "policies", "training"):
