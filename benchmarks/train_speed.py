@@ -33,7 +33,8 @@ def _timed(function, spent: dict, key: str):
     return timed
 
 
-def measure(n_envs: int, vec_env: str, timesteps: int, ppo: dict, threads: int) -> dict:
+def measure(n_envs: int, vec_env: str, timesteps: int, ppo: dict, threads: int,
+            update_threads: int = 0) -> dict:
     import torch
     from sb3_contrib import MaskablePPO
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnvWrapper
@@ -70,6 +71,16 @@ def measure(n_envs: int, vec_env: str, timesteps: int, ppo: dict, threads: int) 
     ReplanRepairer.repair = _timed(repair, spent, "repairs")  # type: ignore[method-assign]
     model = MaskablePPO(PlanGraphPolicy, Timed(venv), seed=0, verbose=0,
                         policy_kwargs={"num_schemas": len(layout["schemas"])}, **ppo)
+    if update_threads and update_threads != threads:  # the envs are idle during the updates
+        train = model.train
+
+        def train_with_threads(*args, **kwargs):
+            torch.set_num_threads(update_threads)
+            try:
+                return train(*args, **kwargs)
+            finally:
+                torch.set_num_threads(threads)
+        model.train = train_with_threads  # type: ignore[method-assign]
     model.learn(model.n_steps * n_envs)  # warm-up: kernels, caches
     model.collect_rollouts = _timed(model.collect_rollouts, spent,  # type: ignore[method-assign]
                                     "rollout")
@@ -95,6 +106,8 @@ def main() -> None:
     parser.add_argument("--n-epochs", type=int, default=None)
     parser.add_argument("--batch-size", type=int, default=None)
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
+    parser.add_argument("--update-threads", type=int, default=0,
+                        help="torch threads during PPO's updates only (0: --threads)")
     args = parser.parse_args()
     import sys
     sys.path.insert(0, os.path.dirname(__file__))
@@ -110,9 +123,10 @@ def main() -> None:
                 ppo[key] = value
         if int(n) * ppo["n_steps"] < ppo["batch_size"]:
             ppo["batch_size"] = int(n) * ppo["n_steps"]
-        rows.append((measure(int(n), vec, args.timesteps, ppo, args.threads), ppo))
+        rows.append((measure(int(n), vec, args.timesteps, ppo, args.threads,
+                             args.update_threads), ppo))
     print(f"{platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
-          f"{args.threads} torch thread(s)")
+          f"{args.threads} torch thread(s), {args.update_threads or args.threads} in updates")
     print("| n_envs:vec_env | n_steps, batch, epochs | env steps | steps/s | rollouts s "
           "(env.step s, of it repairs s) | updates s |")  # repairs: nan in subprocesses
     print("|---|---|---:|---:|---|---:|")
