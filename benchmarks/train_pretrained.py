@@ -12,11 +12,10 @@ again on all rows. On 2026-12-18 the round made the suite's deadline coverage 10
 without it); a second round replanned far more. The shared policy with the decision rows
 weighted replans less than the single-agent one (0.14/0.153/0.20 per success against
 0.14/0.18/0.22) and than the shared one weighted on the labels (0.14/0.167/0.20). MaskablePPO
-fine-tuning
-(``--timesteps N``, with a reward that also charges every deadline that passes with the goal
-unmet) is off: on 2026-12-17, 20,480 steps after cloning lowered the suite's deadline coverage
-(see docs/learned.md). Prints the
-training budget (CPU seconds) and the validation rows; ``--install`` copies ``model.zip``
+fine-tuning (``--timesteps N``, with a reward that also charges every deadline that passes
+with the goal unmet) is off: on 2026-12-17, 20,480 steps after cloning lowered the suite's
+deadline coverage (see docs/learned.md). Prints the training budget (CPU seconds) and the
+validation rows; ``--install`` copies ``model.zip``
 and ``config.json`` into ``policies/pretrained/graph`` (what ``planexec eval --policies
 learned`` loads; with ``--single-agent``: ``policies/pretrained/graph_single``,
 ``--policies learned_single``, which was trained with ``--single-agent --repair-rows label``).
