@@ -68,7 +68,6 @@ def main() -> None:
     import policies
     from planexec_env.domains.delivery import resolve_stochastic
     from planexec_env.envs import DispatchEnv
-    from planexec_env.envs.parallel import DispatchParallelEnv
     from training.evaluate import episode_seed, play_episode
 
     torch.set_num_threads(1)  # single-sample forwards: a second thread only costs when busy
@@ -80,10 +79,8 @@ def main() -> None:
     common = dict(stochastic=str(resolve_stochastic("default")), max_nodes=2 * NODES[1],
                   schemas=learned.env_kwargs["schemas"])
     ro_env = DispatchEnv(tasks, **common)
-    settings = {k: v for k, v in learned.env_kwargs.items()
-                if k in ("repair_when",)}
-    learned_env = (DispatchParallelEnv if learned.multi_agent else DispatchEnv)(
-        tasks, symbolic_info=False, **common, **settings)
+    # the model's kind of env and settings; the spaces sized to the larger tasks
+    learned_env = learned.make_env(tasks, layout=False, symbolic_info=False, **common)
     learned.fit(learned_env)  # the same weights on the larger layout
     ro = baselines.make("ro", ro_env)
     rows = {}

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Dict, Optional, Union
+from typing import Dict, Optional, Sequence, Union
 
 import numpy as np
 
@@ -45,6 +45,28 @@ class LearnedPolicy:
     @property
     def multi_agent(self) -> bool:
         return bool(self.config.get("train", {}).get("multi_agent", False))
+
+    def make_env(self, tasks: Optional[Sequence] = None, *, layout: bool = True, **kwargs):
+        """A new env of the kind the model acts in (a DispatchParallelEnv for a multi-agent
+        model, a DispatchEnv otherwise) with the model's :attr:`env_kwargs` under ``kwargs``.
+
+        Args:
+            tasks: compiled tasks (``DispatchEnv``'s first argument); ``None``: the Delivery
+                suite or generator, from ``kwargs`` (``make_delivery_env``'s arguments).
+            layout: ``False`` keeps only the model's action schemas and its settings
+                (``repair_when``): the env sizes its spaces to its own tasks, and
+                :meth:`fit` then resizes a plan-graph model onto them.
+        """
+        from planexec_env.envs import DispatchEnv, make_delivery_env
+        from planexec_env.envs.parallel import DispatchParallelEnv, parallel_env
+
+        own = self.env_kwargs
+        if not layout:
+            own = {k: v for k, v in own.items() if k in ("schemas", "repair_when")}
+        kwargs = {**own, **kwargs}
+        if tasks is None:
+            return (parallel_env if self.multi_agent else make_delivery_env)(**kwargs)
+        return (DispatchParallelEnv if self.multi_agent else DispatchEnv)(tasks, **kwargs)
 
     def bind(self, env) -> "LearnedPolicy":
         """Binds the policy to ``env``: a DispatchEnv (a wrapped env is unwrapped: the policy

@@ -236,5 +236,11 @@ def test_graph_policy_is_a_clear_error_when_missing(monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "policies.graph_policy", None)  # import fails
     with pytest.raises(ValueError, match="graph_policy"):
         policy_spec(TrainConfig(policy="graph"), layout)
-    with pytest.raises(ValueError, match="unknown policy"):
-        policy_spec(TrainConfig(policy="cnn"), layout)
+
+
+@pytest.mark.parametrize("field, value", [("policy", "cnn"), ("bc_repair_rows", "offerd"),
+                                          ("vec_env", "ray"), ("repair_when", "never")])
+def test_a_misspelt_train_config_choice_fails_at_construction(field, value):
+    # before the demonstrations are collected, not when cloning starts
+    with pytest.raises(ValueError, match=rf"TrainConfig\.{field} must be one of .*'{value}'"):
+        TrainConfig(**{field: value})

@@ -15,12 +15,6 @@ from training.tables import label
 SHIPPED = sorted(policies.SHIPPED)
 
 
-def _build_env(learned, **kwargs):
-    from planexec_env.envs import make_delivery_env
-    from planexec_env.envs.parallel import parallel_env
-
-    build = parallel_env if learned.multi_agent else make_delivery_env
-    return build(suite="paper", task="delivery_01", symbolic_info=False, **kwargs)
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -57,11 +51,31 @@ def test_the_shipped_model_acts_inside_planexec_eval(tmp_path, name):
 
 
 @pytest.mark.parametrize("name", SHIPPED)
+def test_make_env_builds_the_kind_and_layout_the_model_was_trained_on(name):
+    from planexec_env.envs import DispatchEnv
+    from planexec_env.envs.parallel import DispatchParallelEnv
+
+    learned = policies.load(policies.SHIPPED[name])
+    env = learned.make_env(suite="paper", task="delivery_01", symbolic_info=False)
+    assert isinstance(env, DispatchParallelEnv if learned.multi_agent else DispatchEnv)
+    learned.bind(env)  # the spaces are the model's: no resize needed
+    inner = env.unwrapped if learned.multi_agent else env
+    inner = getattr(inner, "_env", inner)  # the parallel env's DispatchEnv
+    assert learned.env is env and inner.repair_when == learned.env_kwargs["repair_when"]
+    sized = learned.make_env(inner.tasks, layout=False, max_nodes=90, symbolic_info=False)
+    assert type(sized) is (DispatchParallelEnv if learned.multi_agent else DispatchEnv)
+    with pytest.raises(ValueError, match="observation space differs"):
+        learned.bind(sized)
+    learned.fit(sized)
+    assert learned.env is sized
+
+
+@pytest.mark.parametrize("name", SHIPPED)
 @pytest.mark.parametrize("max_nodes", [74, 160])
 def test_the_shipped_model_runs_on_two_plan_sizes(name, max_nodes):
     learned = policies.load(policies.SHIPPED[name])
-    env = _build_env(learned, **{**learned.env_kwargs, "max_nodes": max_nodes,
-                                 "max_edges": 2 * learned.env_kwargs["max_edges"]})
+    env = learned.make_env(suite="paper", task="delivery_01", symbolic_info=False,
+                           max_nodes=max_nodes, max_edges=2 * learned.env_kwargs["max_edges"])
     learned.fit(env)
     episode = play_episode(learned, env, "delivery_01", seed=0)
     assert episode.invalid == 0

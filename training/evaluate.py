@@ -41,7 +41,6 @@ import baselines
 from planexec_env.domains.delivery import DOMAIN_FILE, resolve_stochastic
 from planexec_env.domains.delivery.suite import load_suite
 from planexec_env.envs import make_delivery_env
-from planexec_env.envs.parallel import parallel_env
 from planexec_env.errors import StochasticModelError
 from planexec_env.planning import PLANNERS, plan_task
 from planexec_env.sim import StochasticModel
@@ -267,9 +266,11 @@ class EpisodeRunner:
             if spec.repairer is not None:
                 kwargs["repairer"] = spec.repairer(planner=c.planner,
                                                    time_limit=c.plan_time_limit)
-            if parallel:
-                self._envs[key] = parallel_env(suite=c.suite, task=c.tasks or None, **kwargs)
-            else:  # only the tasks of the sweep are compiled and planned
+            # only the tasks of the sweep are compiled and planned
+            if is_learned(name):  # its kind of env: parallel for a multi-agent model
+                self._envs[key] = _learned(name).make_env(suite=c.suite, task=c.tasks or None,
+                                                          **kwargs)
+            else:
                 self._envs[key] = make_delivery_env(c.suite, task=c.tasks or None, **kwargs)
         return self._envs[key]
 

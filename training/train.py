@@ -92,6 +92,15 @@ class TrainConfig:
                                     # anything else runs on the second core (benchmarks/
                                     # train_speed.py)
 
+    def __post_init__(self) -> None:
+        # at construction, not hours later when the setting is first used
+        choices = {"vec_env": ("auto", "subproc", "dummy"), "policy": POLICIES,
+                   "repair_when": ("always", "needed"), "bc_repair_rows": ("label", "offered")}
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"TrainConfig.{name} must be one of {', '.join(allowed)}; "
+                                 f"got {getattr(self, name)!r}")
+
 
 def _env_kwargs(config: TrainConfig, layout: dict) -> dict:
     return dict(stochastic=str(resolve_stochastic(config.stochastic)), max_steps=config.max_steps,
@@ -247,8 +256,6 @@ def train(config: TrainConfig, callbacks: Sequence = ()):
     from sb3_contrib import MaskablePPO
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    if config.vec_env not in ("auto", "subproc", "dummy"):
-        raise ValueError(f"vec_env must be 'auto', 'subproc' or 'dummy', not {config.vec_env!r}")
     if config.torch_threads > 0:
         torch.set_num_threads(config.torch_threads)
 
