@@ -34,14 +34,14 @@ def _timed(function, spent: dict, key: str):
 
 
 def measure(n_envs: int, vec_env: str, timesteps: int, ppo: dict, threads: int,
-            update_threads: int = 0) -> dict:
+            update_threads: int = 0, hidden_dim: int = 64) -> dict:
     import torch
     from sb3_contrib import MaskablePPO
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnvWrapper
 
     from policies.graph_policy import PlanGraphPolicy
     from training.tasks import suite_layout, training_pool
-    from training.train import TrainConfig, _env_kwargs, _EnvFactory
+    from training.train import TrainConfig, _env_kwargs, _EnvFactory, updates_on_threads
 
     torch.set_num_threads(threads)
     layout = suite_layout()
@@ -70,17 +70,10 @@ def measure(n_envs: int, vec_env: str, timesteps: int, ppo: dict, threads: int,
     repair = ReplanRepairer.repair   # timed in this process only (not in SubprocVecEnv's)
     ReplanRepairer.repair = _timed(repair, spent, "repairs")  # type: ignore[method-assign]
     model = MaskablePPO(PlanGraphPolicy, Timed(venv), seed=0, verbose=0,
-                        policy_kwargs={"num_schemas": len(layout["schemas"])}, **ppo)
+                        policy_kwargs={"num_schemas": len(layout["schemas"]),
+                                       "hidden_dim": hidden_dim}, **ppo)
     if update_threads and update_threads != threads:  # the envs are idle during the updates
-        train = model.train
-
-        def train_with_threads(*args, **kwargs):
-            torch.set_num_threads(update_threads)
-            try:
-                return train(*args, **kwargs)
-            finally:
-                torch.set_num_threads(threads)
-        model.train = train_with_threads  # type: ignore[method-assign]
+        updates_on_threads(model, update_threads)
     model.learn(model.n_steps * n_envs)  # warm-up: kernels, caches
     model.collect_rollouts = _timed(model.collect_rollouts, spent,  # type: ignore[method-assign]
                                     "rollout")
@@ -108,6 +101,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
     parser.add_argument("--update-threads", type=int, default=0,
                         help="torch threads during PPO's updates only (0: --threads)")
+    parser.add_argument("--hidden-dim", type=int, default=64,
+                        help="the plan-graph network's width (the shipped models: 64)")
     args = parser.parse_args()
     import sys
     sys.path.insert(0, os.path.dirname(__file__))
@@ -124,9 +119,10 @@ def main() -> None:
         if int(n) * ppo["n_steps"] < ppo["batch_size"]:
             ppo["batch_size"] = int(n) * ppo["n_steps"]
         rows.append((measure(int(n), vec, args.timesteps, ppo, args.threads,
-                             args.update_threads), ppo))
+                             args.update_threads, args.hidden_dim), ppo))
     print(f"{platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
-          f"{args.threads} torch thread(s), {args.update_threads or args.threads} in updates")
+          f"{args.threads} torch thread(s), {args.update_threads or args.threads} in updates, "
+          f"hidden_dim {args.hidden_dim}")
     print("| n_envs:vec_env | n_steps, batch, epochs | env steps | steps/s | rollouts s "
           "(env.step s, of it repairs s) | updates s |")  # repairs: nan in subprocesses
     print("|---|---|---:|---:|---|---:|")

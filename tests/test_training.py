@@ -153,3 +153,26 @@ def test_shared_policy_vec_env_slots_masks_and_episode_ends():
             assert all(dones[s] for s in slots)  # the whole team ends together
             assert "terminal_observation" in infos[k]
     assert ended
+
+
+def test_updates_on_threads_sets_threads_for_the_updates_only():
+    import torch
+
+    from training.train import updates_on_threads
+
+    class Model:
+        seen: list = []
+
+        def train(self, *args):
+            self.seen.append(torch.get_num_threads())
+            if args:
+                raise RuntimeError("an update that fails")
+
+    before = torch.get_num_threads()
+    model = Model()
+    updates_on_threads(model, before + 1)
+    model.train()
+    with pytest.raises(RuntimeError):
+        model.train("fail")
+    assert Model.seen == [before + 1, before + 1]
+    assert torch.get_num_threads() == before   # the rollouts' threads again, even after a failure

@@ -91,11 +91,15 @@ class TrainConfig:
                                     # forwards of rollouts and DAgger 100x slower as soon as
                                     # anything else runs on the second core (benchmarks/
                                     # train_speed.py)
+    update_threads: int = 0         # torch threads during PPO's updates only, when the envs
+                                    # are idle (0: torch_threads)
 
     def __post_init__(self) -> None:
         # at construction, not hours later when the setting is first used
         choices = {"vec_env": ("auto", "subproc", "dummy"), "policy": POLICIES,
                    "repair_when": ("always", "needed"), "bc_repair_rows": ("label", "offered")}
+        if self.torch_threads < 0 or self.update_threads < 0:
+            raise ValueError("TrainConfig.torch_threads and update_threads must be >= 0")
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(f"TrainConfig.{name} must be one of {', '.join(allowed)}; "
@@ -249,6 +253,25 @@ def _callbacks(config: TrainConfig, out: Path, validation, env_kwargs, baseline)
                          CheckpointCallback(per_env, str(out / "checkpoints"), "model")])
 
 
+def updates_on_threads(model, threads: int) -> None:
+    """Runs ``model``'s PPO updates (``model.train``) on ``threads`` torch threads, and its
+    rollouts on the threads it had: the envs are idle during the updates, so a second core
+    helps the batched backward passes there, while it slows the single-sample forwards of
+    the rollouts (``TrainConfig.torch_threads``)."""
+    import torch
+
+    update = model.train
+
+    def update_with_threads(*args, **kwargs):
+        before = torch.get_num_threads()
+        torch.set_num_threads(threads)
+        try:
+            return update(*args, **kwargs)
+        finally:
+            torch.set_num_threads(before)
+    model.train = update_with_threads
+
+
 def train(config: TrainConfig, callbacks: Sequence = ()):
     """Trains, saves ``model.zip`` and ``config.json`` in ``config.out``; returns the model.
     ``callbacks``: more SB3 callbacks (tests count the invalid actions chosen)."""
@@ -294,6 +317,8 @@ def train(config: TrainConfig, callbacks: Sequence = ()):
     if policy_kwargs:
         ppo["policy_kwargs"] = {**policy_kwargs, **ppo.get("policy_kwargs", {})}
     model = MaskablePPO(policy, venv, seed=config.seed, verbose=0, tensorboard_log=tb, **ppo)
+    if config.update_threads > 0:
+        updates_on_threads(model, config.update_threads)
     baseline = baseline_scores(validation, env_kwargs, seeds=(0, 1))
     with open(out / "eval.csv", "w", newline="") as f:
         csv.writer(f).writerow(EVAL_COLUMNS)
