@@ -5,20 +5,20 @@
 A :class:`~policies.graph_policy.PlanGraphPolicy`, shared by the robots of the PettingZoo
 env (each scores the nodes it owns; ``--single-agent``: one policy over the single-agent env),
 clones RO on the generated training pool (never the paper suite, which stays held out), the
-rows where REPAIR is offered beside another action weighted 8 in the loss (RO's REPAIRs and
+rows where REPAIR is offered beside another action weighted 16 in the loss (RO's REPAIRs and
 its "retry, do not repair" alike), then one round of DAgger (``--dagger-rounds N``): the
 clone plays the pool with new seeds, RO labels every state it meets, and the clone is fitted
 again on all rows. On 2026-12-18 the round made the suite's deadline coverage 100% (99%
-without it); a second round replanned far more. The shared policy with the decision rows
-weighted replans less than the single-agent one (0.14/0.153/0.20 per success against
-0.14/0.18/0.22) and than the shared one weighted on the labels (0.14/0.167/0.20). MaskablePPO
+without it); a second round replanned far more. Replans per success on the suite (RO:
+0.14/0.147/0.21): this recipe 0.14/0.147/0.20, weight 8 0.14/0.153/0.20, the REPAIR labels
+alone weighted 0.14/0.167/0.20, the single-agent policy 0.14/0.18/0.22. MaskablePPO
 fine-tuning (``--timesteps N``, with a reward that also charges every deadline that passes
 with the goal unmet) is off: on 2026-12-17, 20,480 steps after cloning lowered the suite's
 deadline coverage (see docs/learned.md). Prints the training budget (CPU seconds) and the
-validation rows; ``--install`` copies ``model.zip``
-and ``config.json`` into ``policies/pretrained/graph`` (what ``planexec eval --policies
-learned`` loads; with ``--single-agent``: ``policies/pretrained/graph_single``,
-``--policies learned_single``, which was trained with ``--single-agent --repair-rows label``).
+validation rows; ``--install`` copies ``model.zip`` and ``config.json`` into
+``policies/pretrained/graph`` (what ``planexec eval --policies learned`` loads; with
+``--single-agent``: ``policies/pretrained/graph_single``, ``--policies learned_single``,
+which was trained with ``--single-agent --repair-rows label --repair-weight 8``).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from pathlib import Path
 
 CONFIG = dict(
     policy="graph", pool_size=48, validation_size=8, bc_episodes=288, bc_epochs=10,
-    bc_repair_weight=8.0, bc_repair_rows="offered", bc_dagger_rounds=1, timesteps=0,
+    bc_repair_weight=16.0, bc_repair_rows="offered", bc_dagger_rounds=1, timesteps=0,
     multi_agent=True, eval_freq=5_120,
     checkpoint_freq=10**9, n_envs=1,
     reward={"deadline": 5.0},
@@ -60,6 +60,8 @@ def main() -> None:
     parser.add_argument("--repair-rows", choices=("label", "offered"),
                         default=CONFIG["bc_repair_rows"],
                         help="the rows the REPAIR weight goes to (learned_single: label)")
+    parser.add_argument("--repair-weight", type=float, default=CONFIG["bc_repair_weight"],
+                        help="the loss weight of those rows (learned_single: 8)")
     parser.add_argument("--single-agent", action="store_true",
                         help="one policy for the whole team over the single-agent env instead "
                              "of the shipped shared per-robot policy over the parallel env")
@@ -70,6 +72,7 @@ def main() -> None:
     train(TrainConfig(out=args.out, progress=False,
                       **dict(CONFIG, timesteps=args.timesteps, multi_agent=not args.single_agent,
                              bc_repair_rows=args.repair_rows,
+                             bc_repair_weight=args.repair_weight,
                              bc_dagger_rounds=args.dagger_rounds)))
     wall, used = time.perf_counter() - began, cpu_seconds() - cpu
     out = Path(args.out)
