@@ -15,8 +15,6 @@ from training.tables import label
 SHIPPED = sorted(policies.SHIPPED)
 
 
-
-
 @pytest.mark.parametrize("name", SHIPPED)
 def test_the_shipped_model_is_small_and_records_how_it_was_trained(name):
     model = model_file(policies.SHIPPED[name])
@@ -59,8 +57,7 @@ def test_make_env_builds_the_kind_and_layout_the_model_was_trained_on(name):
     env = learned.make_env(suite="paper", task="delivery_01", symbolic_info=False)
     assert isinstance(env, DispatchParallelEnv if learned.multi_agent else DispatchEnv)
     learned.bind(env)  # the spaces are the model's: no resize needed
-    inner = env.unwrapped if learned.multi_agent else env
-    inner = getattr(inner, "_env", inner)  # the parallel env's DispatchEnv
+    inner = getattr(env, "dispatch_env", env)  # the parallel env's DispatchEnv
     assert learned.env is env and inner.repair_when == learned.env_kwargs["repair_when"]
     sized = learned.make_env(inner.tasks, layout=False, max_nodes=90, symbolic_info=False)
     assert type(sized) is (DispatchParallelEnv if learned.multi_agent else DispatchEnv)
