@@ -48,6 +48,8 @@ def cpu_seconds() -> float:
 
 
 def main() -> None:
+    from training.imitation import REPAIR_ROWS
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/pretrained")
     parser.add_argument("--install", action="store_true")
@@ -57,7 +59,7 @@ def main() -> None:
                         default=CONFIG.get("bc_dagger_rounds", 0),
                         help="DAgger rounds after cloning: the clone plays the pool, RO "
                              "labels its states, cloning again on everything")
-    parser.add_argument("--repair-rows", choices=("label", "offered"),
+    parser.add_argument("--repair-rows", choices=REPAIR_ROWS,
                         default=CONFIG["bc_repair_rows"],
                         help="the rows the REPAIR weight goes to (learned_single: label)")
     parser.add_argument("--repair-weight", type=float, default=CONFIG["bc_repair_weight"],

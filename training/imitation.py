@@ -64,6 +64,9 @@ from planexec_env.envs.parallel import DispatchParallelEnv
 from .evaluate import code_sha
 from .memo import _folder, file_digest
 
+#: behaviour_clone's ``repair_rows``: the rows labelled REPAIR, or every row offering it
+REPAIR_ROWS = ("label", "offered")
+
 @dataclass
 class Demonstrations:
     """Stacked steps: ``obs[key]`` (N, ...) in the shape and dtype of the env's observation
@@ -426,7 +429,7 @@ def behaviour_clone(model, dataset: Demonstrations, epochs: int = 10, batch_size
     if epochs < 0 or batch_size < 1 or not lr > 0 or not repair_weight > 0:
         raise ValueError("epochs >= 0, batch_size >= 1, lr > 0 and repair_weight > 0 are "
                          "needed")
-    if repair_rows not in ("label", "offered"):
+    if repair_rows not in REPAIR_ROWS:
         raise ValueError(f"repair_rows must be 'label' or 'offered', got {repair_rows!r}")
     policy = model.policy
     device = policy.device

@@ -40,12 +40,14 @@ from tqdm import tqdm
 import baselines
 from planexec_env.domains.delivery import resolve_stochastic
 from planexec_env.envs import DispatchEnv, RewardConfig
+from planexec_env.envs.dispatch import REPAIR_WHEN
 from planexec_env.envs.observation import ObservationLayout
 from planexec_env.envs.parallel import DispatchParallelEnv
 from policies.learned import LearnedPolicy
 
 from .evaluate import Episode, play_episode
-from .imitation import behaviour_clone, cached_demonstrations, collect_demonstrations
+from .imitation import (REPAIR_ROWS, behaviour_clone, cached_demonstrations,
+                        collect_demonstrations)
 from .memo import file_digest, remembered
 from .tasks import suite_layout, training_pool
 
@@ -97,7 +99,7 @@ class TrainConfig:
     def __post_init__(self) -> None:
         # at construction, not hours later when the setting is first used
         choices = {"vec_env": ("auto", "subproc", "dummy"), "policy": POLICIES,
-                   "repair_when": ("always", "needed"), "bc_repair_rows": ("label", "offered")}
+                   "repair_when": REPAIR_WHEN, "bc_repair_rows": REPAIR_ROWS}
         if self.torch_threads < 0 or self.update_threads < 0:
             raise ValueError("TrainConfig.torch_threads and update_threads must be >= 0")
         for name, allowed in choices.items():

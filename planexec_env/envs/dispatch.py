@@ -18,6 +18,8 @@ from ..sim import EXECUTING, Executor, GroundModel, ReplanRepairer, StochasticMo
 from ..task import Task, load_task
 from .observation import ObservationLayout, build_observation
 
+#: DispatchEnv's ``repair_when`` settings (see its Action Space)
+REPAIR_WHEN = ("always", "needed")
 
 @dataclass
 class RewardConfig:
@@ -236,7 +238,7 @@ class DispatchEnv(gym.Env):
         self.plan_cache = PlanCache()
         self.repairer = repairer if repairer is not None else ReplanRepairer(
             planner, plan_time_limit, cache=self.plan_cache)
-        if repair_when not in ("always", "needed"):
+        if repair_when not in REPAIR_WHEN:
             raise ValueError(f"repair_when must be 'always' or 'needed', got {repair_when!r}")
         self.repair_when = repair_when
         self.symbolic_info = symbolic_info
