@@ -5,14 +5,21 @@ STAMP  := $(VENV)/.installed
 DOMAIN := planexec_env/domains/delivery/domain.pddl
 EXAMPLE:= planexec_env/domains/delivery/examples/running_example.pddl
 
-.PHONY: run test lint bench docs clean
+.PHONY: run test lint lock bench docs clean
 
-$(STAMP): pyproject.toml
+LOCK   := requirements/lock.txt
+
+# Installs come from the lock (exact versions of every distribution); `make lock` refreshes it
+$(STAMP): pyproject.toml $(LOCK)
 	python3 -m venv $(VENV)
 	# torch first: this exact version is the CPU build on this machine's disk
 	$(PY) -m pip install -q torch==2.13.0
-	$(PY) -m pip install -q -e ".[test]"
+	$(PY) -m pip install -q -c $(LOCK) -e ".[test]"
 	touch $(STAMP)
+
+# Re-resolves pyproject.toml's dependencies in a throwaway venv and rewrites the lock
+lock:
+	requirements/lock.sh
 
 RUNS    ?= 10
 WORKERS ?= $(shell nproc 2>/dev/null || echo 2)

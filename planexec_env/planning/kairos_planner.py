@@ -244,8 +244,8 @@ class KairosPlanner:
                  anytime: bool = False, engine: str = "auto", seed: int = 0, threads: int = 1,
                  max_expansions: int = 20000, goals_max_factor: int = 0,
                  goals_max_limits: int = 0):
-        entries = [search] if isinstance(search, str) or (
-            len(search) == 2 and isinstance(search[1], int)) else list(search)
+        single = isinstance(search, str) or (len(search) == 2 and isinstance(search[1], int))
+        entries = [cast(Preset, search)] if single else list(cast(Sequence[Preset], search))
         if not entries:
             raise ValueError("search: give at least one Kairos search preset")
         self.search = tuple(_preset(e, max_expansions) for e in entries)
