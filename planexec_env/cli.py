@@ -5,6 +5,8 @@
     planexec eval [--policies ro,rp] [--runs N | --full] [--workers K] [--backend local|ray]
                   [--out DIR]          # the sweep into DIR/results.sqlite, then Table 4a
     planexec table DIR_OR_FILE         # Table 4a again from a results file
+    planexec leaderboard TIER=RESULTS [TIER=RESULTS ...] [--out PAGE]
+                                       # the policies of each results file ranked, vs RO
     planexec train [--timesteps N] [--n-envs K] [--vec-env V] [--multi-agent] [--out DIR]
                    [--policy mlp|graph] [--bc-episodes N]
                                        # MaskablePPO on generated tasks; eval with
@@ -14,7 +16,7 @@ Bad input is reported in one line on stderr with exit code 2, never a traceback.
 
 This module only parses and checks the arguments and turns bad input into that exit; each
 command's work is one function of the module that owns it (``planning.commands``, and
-``training.evaluate``, ``tables``, ``train``, ``situated``, ``macro_experiments``,
+``training.evaluate``, ``tables``, ``leaderboard``, ``train``, ``situated``, ``macro_experiments``,
 ``tree_experiments``), imported when the command runs.
 """
 
@@ -141,6 +143,21 @@ def _table(args) -> int:
     from training.tables import table_command
 
     return table_command(args.results, config=args.config, out=args.out)
+
+
+def _leaderboard(args) -> int:
+    from training.leaderboard import leaderboard_command
+
+    return leaderboard_command([f"{name}={path}" for name, path in args.tiers], out=args.out)
+
+
+def _tier(text: str) -> Tuple[str, str]:
+    """``TIER=RESULTS``: a label and a results file (or the directory holding it)."""
+    name, sep, path = text.partition("=")
+    if not sep or not name.strip() or not path.strip():
+        raise argparse.ArgumentTypeError(f"must be TIER=RESULTS (e.g. "
+                                         f"paper=results/paper/results.sqlite), got {text!r}")
+    return (name.strip(), path.strip())
 
 
 def _situated(args) -> int:
@@ -290,6 +307,15 @@ def build_parser() -> argparse.ArgumentParser:
     table.add_argument("--out", metavar="DIR", help="where to write the tables (default: "
                                                     "beside the results file)")
     table.set_defaults(run=_table)
+
+    lb = sub.add_parser("leaderboard", help="rank the policies of results files (tiers) on a "
+                                            "markdown page, each paired with RO")
+    lb.add_argument("tiers", nargs="+", type=_tier, metavar="TIER=RESULTS",
+                    help="a tier label and its results.sqlite (or the directory holding it); "
+                         "each file's newest configuration is used")
+    lb.add_argument("--out", default="docs/leaderboard.md", metavar="PAGE",
+                    help="the markdown page to write (default docs/leaderboard.md)")
+    lb.set_defaults(run=_leaderboard)
     return parser
 
 

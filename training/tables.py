@@ -5,6 +5,12 @@ deadlines; per policy, coverage (share of runs that delivered every order), the 
 number of replans over the successful runs and the average number of actions executed over
 the successful runs (the paper's caption says "across successful tasks" for replans; we use
 the same runs for actions so that the two averages describe the same episodes).
+
+Beside the paper's columns, every table compares each policy with a reference (RO when it was
+run, else the first policy) on the episodes both played (same task, run and so seed), per
+group and over all tasks: coverage with its Wilson interval, the exact McNemar p-value of the
+paired successes and the mean paired GAT difference on the episodes both solved, with a
+fixed-seed bootstrap interval (``training.stats``).
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ from pathlib import Path
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 from .results import ResultsStore
+from .stats import Z95, Comparison, compare, coverage_interval, reference
 
 GROUPS: Tuple[Tuple[str, str, Optional[int]], ...] = (
     ("df2", "Deadline-free, 2 orders", 2),
@@ -29,7 +36,10 @@ PAPER: Dict[Tuple[str, str], Tuple[float, float, float]] = {
     ("df2", "rp"): (0.98, 1.6, 13.7), ("df3", "rp"): (0.97, 2.0, 19.3),
     ("dl", "ro"): (0.91, 0.7, 17.3), ("dl", "rp"): (0.97, 2.9, 19.6),
 }
-Z95 = 1.959963984540054
+ALL = ("all", "All tasks")  # the overall rows of write_tables (build_cells(overall=True))
+TITLES: Dict[str, str] = {**{g: t for g, t, _ in GROUPS}, ALL[0]: ALL[1]}
+TIE_NOTE = ("A difference whose McNemar p >= 0.05 (coverage) or whose bootstrap interval "
+            "contains 0 (GAT) is a tie.")
 
 
 @dataclass(frozen=True)
@@ -49,6 +59,7 @@ class Cell:
     gat: float
     paper: Optional[Tuple[float, float, float]]
     causes: Tuple[Tuple[str, float], ...] = ()  # replans per successful run, by trigger
+    comparison: Optional[Comparison] = None  # paired with the reference policy (not its own)
 
 
 CAUSES = (("action_failed", "action failed"), ("precondition_false", "condition false"),
@@ -84,14 +95,7 @@ def group_of(row: dict) -> str:
     return "df2" if int(row["orders"]) <= 2 else "df3"
 
 
-def wilson(successes: int, n: int) -> Tuple[float, float]:
-    """The Wilson score interval of a proportion (95%)."""
-    if n == 0:
-        return (math.nan, math.nan)
-    p = successes / n
-    centre = (p + Z95 ** 2 / (2 * n)) / (1 + Z95 ** 2 / n)
-    half = Z95 * math.sqrt(p * (1 - p) / n + Z95 ** 2 / (4 * n * n)) / (1 + Z95 ** 2 / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
+wilson = coverage_interval  # the 95% Wilson score interval (training.stats), by its old name
 
 
 def mean_ci(values: Sequence[float]) -> Tuple[float, float]:
@@ -106,17 +110,29 @@ def mean_ci(values: Sequence[float]) -> Tuple[float, float]:
     return (mean, Z95 * math.sqrt(var / n))
 
 
-def build_cells(rows: Iterable[dict], policies: Optional[Sequence[str]] = None) -> List[Cell]:
+def build_cells(rows: Iterable[dict], policies: Optional[Sequence[str]] = None,
+                overall: bool = False) -> List[Cell]:
+    """The table's cells, group by group (then, with ``overall``, group "all" over every
+    task), in the order of ``policies`` (default: sorted). Each cell of a policy other than
+    the reference (``stats.reference``: RO if present, else the first policy) has its
+    ``comparison`` with the reference on the same group's episodes."""
+    rows = list(rows)
     by: Dict[Tuple[str, str], List[dict]] = {}
     for row in rows:
         by.setdefault((group_of(row), row["policy"]), []).append(row)
+        if overall:
+            by.setdefault((ALL[0], row["policy"]), []).append(row)
     names = list(policies) if policies else sorted({p for _, p in by})
+    present = [n for n in names if any(p == n for _, p in by)]
+    ref = reference(present) if present else ""
     cells = []
-    for group, _, _ in GROUPS:
+    for group in [g for g, _, _ in GROUPS] + ([ALL[0]] if overall else []):
         for policy in names:
             runs = by.get((group, policy), [])
             if not runs:
                 continue
+            comparison = (compare(runs + by.get((group, ref), []), policy, ref)
+                          if policy != ref else None)
             ok = [r for r in runs if r["success"]]
             replans = mean_ci([r["replans"] for r in ok])
             actions = mean_ci([r["actions_executed"] for r in ok])
@@ -124,7 +140,7 @@ def build_cells(rows: Iterable[dict], policies: Optional[Sequence[str]] = None) 
             cells.append(Cell(group, policy, len(runs), len(ok), len(ok) / len(runs),
                               wilson(len(ok), len(runs)), replans[0], replans[1], actions[0],
                               actions[1], sum(gats) / len(gats) if gats else math.nan,
-                              PAPER.get((group, policy)), _causes(ok)))
+                              PAPER.get((group, policy)), _causes(ok), comparison))
     return cells
 
 
@@ -134,11 +150,60 @@ def _fmt(value: float, kind: str) -> str:
     return f"{value:.0%}" if kind == "coverage" else f"{value:.1f}"
 
 
+def _p(value: float) -> str:
+    if math.isnan(value):
+        return "-"
+    return "<0.001" if value < 0.001 else f"{value:.3f}"
+
+
+def _signed(value: float) -> str:
+    return "-" if math.isnan(value) else f"{value:+.1f}"
+
+
+def coverage_text(c: Cell) -> str:
+    """Coverage with its 95% interval, e.g. ``97% [93%, 99%]``."""
+    lo, hi = c.coverage_ci
+    return f"{_fmt(c.coverage, 'coverage')} [{_fmt(lo, 'coverage')}, {_fmt(hi, 'coverage')}]"
+
+
+def gat_diff_text(comparison: Optional[Comparison]) -> str:
+    """The mean paired GAT difference with its bootstrap interval, e.g. ``-1.2 [-2.0, -0.4]``."""
+    if comparison is None or math.isnan(comparison.gat_diff):
+        return "-"
+    return (f"{_signed(comparison.gat_diff)} [{_signed(comparison.gat_diff_low)}, "
+            f"{_signed(comparison.gat_diff_high)}]")
+
+
+def paired_markdown(cells: Sequence[Cell]) -> str:
+    """Each policy against the reference, per group and over all tasks."""
+    ref = next((c.comparison.baseline for c in cells if c.comparison), None)
+    if ref is None:
+        return ""
+    name = label(ref)
+    lines = [f"| Tasks | Policy | Coverage (95% CI) | Pairs | Won / lost vs {name} | "
+             f"McNemar p | GAT - {name}, both solved (95% CI) | Verdict |",
+             "|---|---|---:|---:|---:|---:|---:|---|"]
+    for c in cells:
+        k = c.comparison
+        paired = ("-", "-", "-", "-", "reference") if k is None else (
+            str(k.pairs), f"{k.b} / {k.c}", _p(k.p), gat_diff_text(k), k.verdict)
+        lines.append(f"| {TITLES[c.group]} | {label(c.policy)} | {coverage_text(c)} | " +
+                     " | ".join(paired) + " |")
+    lines.append("")
+    lines.append(f"Paired with {name} on the episodes both played (same task and run, so the "
+                 f"same seed): won / lost counts the pairs only one of the two solved, McNemar "
+                 f"p is the exact two-sided test on them, and the GAT difference is the mean "
+                 f"over the pairs both solved with a percentile bootstrap interval (10,000 "
+                 f"resamples, seed 0; negative: sooner than {name}). {TIE_NOTE}")
+    return "\n".join(lines)
+
+
 def markdown(cells: Sequence[Cell]) -> str:
-    """Table 4a's layout: ours, with the paper's value in parentheses."""
+    """Table 4a's layout: ours, with the paper's value in parentheses; then each policy paired
+    with the reference (``paired_markdown``) and the replans by cause."""
     lines = ["| Tasks | Policy | Runs | Coverage | Avg. replans | Avg. #actions | Avg. GAT |",
              "|---|---|---:|---:|---:|---:|---:|"]
-    titles = {g: t for g, t, _ in GROUPS}
+    titles = TITLES
     for c in cells:
         paper = c.paper or (None, None, None)
         cov = f"{_fmt(c.coverage, 'coverage')} ({_fmt(paper[0], 'coverage')})"
@@ -150,13 +215,17 @@ def markdown(cells: Sequence[Cell]) -> str:
     lines.append("Ours (paper 000's Table 4a in parentheses). Replans, actions and GAT (goal "
                  "achievement time, simulated time units) are averaged over successful runs.")
     lines.append("")
+    paired = paired_markdown(cells)
+    if paired:
+        lines.append(paired)
+        lines.append("")
     lines.append(causes_markdown(cells))
     return "\n".join(lines)
 
 
 def causes_markdown(cells: Sequence[Cell]) -> str:
     """Replans per successful run by the trigger active at the REPAIR."""
-    titles = {g: t for g, t, _ in GROUPS}
+    titles = TITLES
     lines = ["| Tasks | Policy | " + " | ".join(title for _, title in CAUSES) + " |",
              "|---|---|" + "---:|" * len(CAUSES)]
     for c in cells:
@@ -172,7 +241,7 @@ def causes_markdown(cells: Sequence[Cell]) -> str:
 
 
 def terminal(cells: Sequence[Cell]) -> str:
-    titles = {g: t for g, t, _ in GROUPS}
+    titles = TITLES
     w = max([10] + [len(label(c.policy)) for c in cells])
     head = (f"{'tasks':<24} {'policy':<{w}} {'runs':>4}  {'coverage':>15}  {'replans':>11}  "
             f"{'actions':>13}  {'GAT':>7}")
@@ -191,7 +260,26 @@ def terminal(cells: Sequence[Cell]) -> str:
         values = dict(c.causes)
         out.append(f"{titles[c.group]:<24} {label(c.policy):<{w}} " +
                    " ".join(f"{_fmt(values.get(k, math.nan), 'mean'):>18}" for k, _ in CAUSES))
+    ref = next((c.comparison.baseline for c in cells if c.comparison), None)
+    if ref is not None:
+        out.append("")
+        out.append(f"{'paired vs ' + label(ref):<{25 + w}} {'coverage [95% CI]':>18} "
+                   f"{'pairs':>5} {'won/lost':>9} {'McNemar p':>9}  {'GAT diff [95% CI]':<22} "
+                   f"verdict")
+        for c in cells:
+            k = c.comparison
+            if k is None:
+                continue
+            out.append(f"{titles[c.group]:<24} {label(c.policy):<{w}} {coverage_text(c):>18} "
+                       f"{k.pairs:>5} {f'{k.b}/{k.c}':>9} {_p(k.p):>9}  "
+                       f"{gat_diff_text(k):<22} {k.verdict}")
+        out.append(TIE_NOTE)
     return "\n".join(out)
+
+
+# the CSV's paired columns: empty on the reference's own rows
+PAIRED = ("vs", "pairs", "b", "c", "mcnemar_p", "both_solved", "gat_diff", "gat_diff_low",
+          "gat_diff_high", "verdict")
 
 
 def write_csv(cells: Sequence[Cell], path: Path) -> None:
@@ -199,13 +287,17 @@ def write_csv(cells: Sequence[Cell], path: Path) -> None:
         writer = csv.writer(f)
         writer.writerow(["group", "policy", "runs", "successes", "coverage", "coverage_lo",
                          "coverage_hi", "replans", "replans_ci", "actions", "actions_ci",
-                         "gat", "paper_coverage", "paper_replans", "paper_actions"])
+                         "gat", "paper_coverage", "paper_replans", "paper_actions", *PAIRED])
         for c in cells:
             paper = c.paper or ("", "", "")
+            k = c.comparison
+            paired = ("",) * len(PAIRED) if k is None else (
+                k.baseline, k.pairs, k.b, k.c, f"{k.p:.6g}", k.both_solved,
+                f"{k.gat_diff:.4f}", f"{k.gat_diff_low:.4f}", f"{k.gat_diff_high:.4f}", k.verdict)
             writer.writerow([c.group, c.policy, c.runs, c.successes, f"{c.coverage:.4f}",
                              f"{c.coverage_ci[0]:.4f}", f"{c.coverage_ci[1]:.4f}",
                              f"{c.replans:.4f}", f"{c.replans_ci:.4f}", f"{c.actions:.4f}",
-                             f"{c.actions_ci:.4f}", f"{c.gat:.4f}", *paper])
+                             f"{c.actions_ci:.4f}", f"{c.gat:.4f}", *paper, *paired])
 
 
 def plot(cells: Sequence[Cell], path: Path) -> None:
@@ -260,9 +352,10 @@ def plot(cells: Sequence[Cell], path: Path) -> None:
 
 def write_tables(rows: Sequence[dict], out_dir: Path,
                  policies: Optional[Sequence[str]] = None) -> List[Cell]:
-    """table4a.md, table4a.csv and table4a.png in ``out_dir``; returns the cells."""
+    """table4a.md, table4a.csv and table4a.png in ``out_dir``; returns the cells (each group,
+    then "all" over every task)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    cells = build_cells(rows, policies)
+    cells = build_cells(rows, policies, overall=True)
     (out_dir / "table4a.md").write_text(markdown(cells) + "\n")
     write_csv(cells, out_dir / "table4a.csv")
     if cells:
