@@ -157,7 +157,7 @@ def pair(rows: Iterable[Mapping[str, object]], policy: str, baseline: str) -> Pa
         c += b_ok and not a_ok
         ga, gb = mine[key].get("gat"), theirs[key].get("gat")
         if a_ok and b_ok and ga is not None and gb is not None:
-            diffs.append(float(ga) - float(gb))  # type: ignore[arg-type]
+            diffs.append(float(ga) - float(gb))
     return Paired(policy, baseline, len(keys), b, c, mcnemar_exact(b, c), tuple(diffs))
 
 

@@ -144,7 +144,7 @@ def build_cells(rows: Iterable[dict], policies: Optional[Sequence[str]] = None,
     return cells
 
 
-def _fmt(value: float, kind: str) -> str:
+def _fmt(value: Optional[float], kind: str) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     return f"{value:.0%}" if kind == "coverage" else f"{value:.1f}"
