@@ -1,4 +1,5 @@
-"""The papers' algorithms as baseline policies.
+"""The papers' algorithms as baseline policies, and two floors (``random``, ``greedy``:
+:mod:`baselines.floors`, in no paper).
 
 ``baselines.make(name, env)`` gives the policy bound to an env; ``baselines.spec(name)`` says
 what the policy needs from the env it runs in (its repairer and env settings), so that the
@@ -12,9 +13,11 @@ from dataclasses import dataclass, field
 from typing import Callable, Dict, Optional
 
 from .dispatchers import MaxProbabilityPolicy, PlanOrderPolicy
+from .floors import GreedyPolicy, RandomPolicy
 from .macro_repair import clma, lpg_adapt, spma
 from .repair_tree import tree_repair
-from .replanner import SituatedReplanRepairer, situated, situated_wait
+from .replanner import (FreshReplanRepairer, SituatedReplanRepairer, replan_fresh,
+                        replan_reuse, situated, situated_wait)
 
 
 @dataclass(frozen=True)
@@ -33,8 +36,22 @@ class BaselineSpec:
 BASELINES: Dict[str, BaselineSpec] = {
     "ro": BaselineSpec("ro", MaxProbabilityPolicy,
                        description="paper 000: max-probability valid total order (re-ordering)"),
-    "rp": BaselineSpec("rp", PlanOrderPolicy,
-                       description="paper 000: the plan with causal links, replan on a trigger"),
+    "rp": BaselineSpec("rp", PlanOrderPolicy, replan_fresh,
+                       description="paper 000: the plan with causal links, replanning from "
+                                   "scratch on a trigger"),
+    "rp_reuse": BaselineSpec(
+        "rp_reuse", PlanOrderPolicy, replan_reuse,
+        description="ours, not in the paper: RP with the env's default repairer, which "
+                    "re-installs (or patches) the rest of the plan when it still solves the "
+                    "task and calls the planner otherwise"),
+    "random": BaselineSpec(
+        "random", RandomPolicy,
+        description="a floor, not in any paper: uniform over the valid dispatches and WAIT, "
+                    "REPAIR on a trigger"),
+    "greedy": BaselineSpec(
+        "greedy", GreedyPolicy,
+        description="a floor, not in any paper: the first dispatchable node in plan order, "
+                    "else WAIT, REPAIR on a trigger"),
     "rp_situated": BaselineSpec(
         "rp_situated", PlanOrderPolicy, situated,
         description="paper 001 R: RP, replanning while actions execute (TILs, Figure 1)"),
@@ -68,10 +85,11 @@ def make(name: str, env, **kwargs):
     """A baseline policy bound to ``env``: a DispatchEnv, or one wrapped (``gym.make``); the
     policy reads the DispatchEnv itself (its executor, WAIT, REPAIR, action_masks).
 
-    A baseline that brings its own repairer (``spec(name).repairer``: CLMA, SPMA, the
-    repairing tree, the situated replanners) installs it on the env, with the env's planner
-    and time limit, unless the env already has one of that name: ``make("clma", env)`` never
-    runs RP with the env's default replanner instead."""
+    A baseline that brings its own repairer (``spec(name).repairer``: RP's fresh replanner,
+    rp_reuse's default one, CLMA, SPMA, the repairing tree, the situated replanners) installs
+    it on the env, with the env's planner and time limit, unless the env already has one of
+    that name: ``make("clma", env)`` never runs RP with the env's default replanner instead,
+    nor ``make("rp", env)`` with the reuse-first one."""
     base = getattr(env, "unwrapped", env)
     baseline = spec(name)
     if baseline.repairer is not None:
@@ -89,5 +107,6 @@ def install_repairer(baseline: BaselineSpec, env) -> None:
         env.executor.repairer = wanted
 
 
-__all__ = ["BASELINES", "BaselineSpec", "MaxProbabilityPolicy", "PlanOrderPolicy",
-           "SituatedReplanRepairer", "install_repairer", "make", "spec"]
+__all__ = ["BASELINES", "BaselineSpec", "FreshReplanRepairer", "GreedyPolicy",
+           "MaxProbabilityPolicy", "PlanOrderPolicy", "RandomPolicy", "SituatedReplanRepairer",
+           "install_repairer", "make", "replan_fresh", "replan_reuse", "spec"]

@@ -12,7 +12,9 @@
 - :class:`PlanOrderPolicy` (RP): execute the partially-ordered plan with its causal links:
   dispatch a node once its plan predecessors are done and its planned time has come; REPAIR on
   any replanning trigger (an action failed, the next action's conditions are false, a temporal
-  constraint is violated).
+  constraint is violated). The registry's ``rp`` runs it with paper 000's repairer, the planner
+  from scratch (:class:`baselines.replanner.FreshReplanRepairer`); ``rp_reuse`` (ours, not in
+  the paper) with the env's default, which re-installs the rest of the plan first.
 """
 
 from __future__ import annotations
@@ -85,7 +87,8 @@ class MaxProbabilityPolicy:
 
 
 class PlanOrderPolicy:
-    """RP: the plan as the planner meant it, replanning on every trigger."""
+    """RP: the plan as the planner meant it, REPAIR on every trigger (what REPAIR does is the
+    env's repairer: ``baselines.make("rp", env)`` installs the fresh replanner)."""
 
     name = "rp"
 

@@ -15,7 +15,8 @@ from __future__ import annotations
 from typing import List, Sequence
 
 from planexec_env.planning.situated import ExecutingAction, situated_problem
-from planexec_env.sim.repair import PlannerRepairer, RepairRequest, RepairResult
+from planexec_env.sim.repair import (PlannerRepairer, RepairRequest, RepairResult,
+                                     ReplanRepairer)
 from planexec_env.task.model import Task
 
 
@@ -78,4 +79,37 @@ def situated_wait(planner="kairos", time_limit: float = 10.0,
     return SituatedReplanRepairer(planner, time_limit, wait_for_executing=True, **kwargs)
 
 
-__all__ = ["SituatedReplanRepairer", "executing_actions", "situated", "situated_wait"]
+class FreshReplanRepairer(ReplanRepairer):
+    """Paper 000's RP repairer: the planner from scratch on every REPAIR, from the state after
+    the executing actions have ended.
+
+    :class:`~planexec_env.sim.repair.ReplanRepairer` with ``reuse=False, patch=False``: the
+    rest of the current plan is never re-installed or patched first. ``prove`` stays on: when
+    temporal relaxed reachability proves the goal lost (a deadline passed) the repair fails
+    without calling the planner; that is a proof that no plan exists, not a plan, so it
+    changes no episode that a planner call could have saved (a complete planner would say
+    "unsolvable" too, only later).
+    """
+
+    name = "replan_fresh"
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("prove", True)
+        super().__init__(*args, reuse=False, patch=False, **kwargs)
+
+
+def replan_fresh(planner="portfolio", time_limit: float = 10.0,
+                 **kwargs) -> FreshReplanRepairer:
+    """The ``rp`` baseline's repairer (a factory, as ``BaselineSpec.repairer``)."""
+    return FreshReplanRepairer(planner, time_limit, **kwargs)
+
+
+def replan_reuse(planner="portfolio", time_limit: float = 10.0, **kwargs) -> ReplanRepairer:
+    """The ``rp_reuse`` baseline's repairer: the env's default
+    (:class:`~planexec_env.sim.repair.ReplanRepairer`, reuse and patch first), named
+    ``"replan"`` as the default is, so that an env that has it keeps its own."""
+    return ReplanRepairer(planner, time_limit, **kwargs)
+
+
+__all__ = ["FreshReplanRepairer", "SituatedReplanRepairer", "executing_actions",
+           "replan_fresh", "replan_reuse", "situated", "situated_wait"]

@@ -60,8 +60,10 @@ def test_unknown_baseline():
 def test_registry_specs_name_their_policy_and_env_needs():
     for name in ("ro", "rp"):
         spec = baselines.spec(name)
-        assert spec.name == name and spec.description
-        assert spec.repairer is None and spec.env_kwargs == {}  # the env's default replanner
+        assert spec.name == name and spec.description and spec.env_kwargs == {}
+    assert baselines.spec("ro").repairer is None   # the env's default replanner
+    # paper 000's RP replans from scratch (rp_reuse: the env's reuse-first default)
+    assert baselines.spec("rp").repairer is baselines.replan_fresh
     assert baselines.spec("ro").policy is baselines.MaxProbabilityPolicy
 
 
@@ -107,7 +109,7 @@ def test_make_installs_the_baselines_repairer(name, repairer):
     assert installed.name == repairer
     baselines.make(name, env)
     assert env.repairer is installed
-    baselines.make("rp", env)  # RP keeps whatever repairer the env has
+    baselines.make("ro", env)  # RO keeps whatever repairer the env has
     assert env.repairer is installed
 
 
