@@ -188,7 +188,7 @@ def test_repair_tree_repairs_mid_episode_and_rp_reaches_the_goal():
     repairer = RecordingRepairer(baselines.spec("repair_tree").repairer(
         planner="kairos", time_limit=10.0))
     env = doors_env(repairer)
-    policy = baselines.make("rp", env)
+    policy = baselines.PlanOrderPolicy(env)  # RP's dispatching on the env's (tree) repairer
     policy.reset()
     obs, info = env.reset(seed=0)
     obs, _, _, _, info = env.step(policy.act(obs, info))

@@ -16,6 +16,7 @@ from ..plans.graph import build_plan_graph
 from ..plans.time_triggered import TimeTriggeredPlan
 from ..sim import EXECUTING, Executor, GroundModel, ReplanRepairer, StochasticModel
 from ..task import Task, load_task
+from ..task.reachability import goal_loss
 from .observation import ObservationLayout, build_observation
 
 #: DispatchEnv's ``repair_when`` settings (see its Action Space)
@@ -158,7 +159,16 @@ class DispatchEnv(gym.Env):
     ``terminated`` when the goal holds and no action is executing (success), or at a dead end:
     the repairer finds no plan (planner timeout, unsolvable, crash: the reason is in
     ``info["failure_reason"]``; when nothing can be dispatched and nothing is ahead, REPAIR
-    is the only action offered). ``truncated`` after
+    is the only action offered), or the goal is lost: in a step in which a deadline (a TIL
+    deleting a fact) passed, or an executing action ended or failed after one had passed,
+    while the goal does not hold, :meth:`goal_lost` proves from the world's true state
+    (temporal relaxed reachability, optimistic about executing actions and exogenous events,
+    so sound) that no plan reaches the goal; ``failure_reason`` is then ``"goal lost: <goal
+    facts> can no longer be reached: the deadline at <t> passed (<the proof>)"`` and the
+    ``dead_end`` reward applies, whether or not the policy ever asks for a REPAIR. The check
+    costs about 10 ms as a deadline passes (the proof's strong tests) and 1 ms after an action
+    ends (the relaxed schedule alone) on the suite's three-robot tasks; it never runs on a
+    task without deadlines or before the first one. ``truncated`` after
     ``max_steps`` steps or when the clock passes ``time_limit``.
 
     ## Info
@@ -363,6 +373,11 @@ class DispatchEnv(gym.Env):
                              f"{self.max_nodes}; construct the env with a larger max_nodes")
         self._owners_and_schemas()
         self._deadline_times = np.array(sorted(t.time for t in task.tils if not t.value))
+        self._events_seen = len(self.executor.events)
+        self._exogenous_adds = 0   # facts an exogenous event may make true (goal-lost proof)
+        for event in self._model(task).events:
+            if event.value and event.rate > 0:
+                self._exogenous_adds |= 1 << event.prop
         self._steps = 0
         self._goal_count = self._goals_achieved()
         self._failures_seen = 0
@@ -453,11 +468,20 @@ class DispatchEnv(gym.Env):
         goals = self._goals_achieved()
         reward += cfg.goal * (goals - self._goal_count)
         self._goal_count = goals
-        if cfg.deadline and len(self._deadline_times):
+        events, self._events_seen = ex.events[self._events_seen:], len(ex.events)
+        if len(self._deadline_times) and self._deadline_times[0] <= ex.now and not ex.done:
             passed = int(np.searchsorted(self._deadline_times, ex.now, side="right")
                          - np.searchsorted(self._deadline_times, before, side="right"))
-            if passed and not ex.world.goal_reached():
+            if (passed or any(e.kind in ("end", "failure") for e in events)) \
+                    and not ex.world.goal_reached():
                 reward -= cfg.deadline * passed
+                if not self._terminated:
+                    # the strong tests (about 10 ms) as a deadline passes, the relaxed
+                    # schedule alone (about 1 ms) after an action ends
+                    lost = self.goal_lost(strong=bool(passed))
+                    if lost is not None:
+                        self._failure_reason = lost
+                        self._terminated = True
         if ex.done:
             self._terminated = True
             reward += cfg.success
@@ -470,6 +494,62 @@ class DispatchEnv(gym.Env):
             ex.metrics.failure_reason = "time limit" if ex.now >= self.time_limit \
                 else "step limit"
         return float(reward), self._terminated, truncated
+
+    def goal_lost(self, strong: bool = True) -> Optional[str]:
+        """Why the goal can no longer be reached from the world's true state, or None when the
+        proof cannot tell (see Episode End).
+
+        The proof is :func:`~planexec_env.task.reachability.goal_loss` (temporal relaxed
+        reachability: deletes ignored, shortest durations, the future TILs kept) from the
+        true state made optimistic, so that it stays sound: the at-end add effects of every
+        executing action hold now (as if it ended now and did not fail), and so do the facts
+        an exogenous event may make true (the TILs that delete those are dropped).
+
+        Args:
+            strong: also the proof's stronger tests (pairs, competing goals: ten times the
+                relaxed schedule's cost on the suite's deadline tasks).
+
+        Returns:
+            str | None: ``"goal lost: <goal facts> can no longer be reached: the deadline at
+            <time> passed (<the proof>)"``, or None.
+        """
+        ex, task = self._running, self.task
+        world, now = ex.world, ex.now
+        props = world.props | self._exogenous_adds
+        for a, running in world.running.items():
+            end = task.actions[a].end
+            if end is not None:
+                props |= end.add_bits
+            if running.redirect is not None:  # a bail-out's own end effects
+                props |= running.redirect[0]
+        exogenous = self._exogenous_adds
+        tils = [(max(0.0, t - now), p, v) for t, p, v in world.future_tils()
+                if t >= now and (v or not exogenous >> p & 1)]
+        loss = goal_loss(task, props, world.values, tils, strong)
+        if loss is None:
+            return None
+        goals, why = loss
+        return (f"goal lost: {' '.join(task.propositions[g] for g in goals)} can no longer be "
+                f"reached: {self._deadline_text(goals, now)} ({why})")
+
+    def _deadline_text(self, goals: Sequence[int], now: float) -> str:
+        """Which deadlines took ``goals`` away: those (TILs deleting a fact) on a condition
+        of an action that adds one of them, passed or still ahead; else the last passed."""
+        task = self.task
+        needed = 0
+        for a in task.actions:
+            adds = a.start.add_bits | (a.end.add_bits if a.end is not None else 0)
+            if any(adds >> g & 1 for g in goals):
+                needed |= _conditions_bits(a)
+        times = sorted({t.time for t in task.tils if not t.value and needed >> t.prop & 1})
+        passed = [t for t in times if t <= now]
+        if passed:
+            return _times_text("the deadline", passed) + " passed"
+        if times:
+            return _times_text("the deadline", times[:1]) + " is too near"
+        last = float(self._deadline_times[np.searchsorted(self._deadline_times, now,
+                                                          side="right") - 1])
+        return _times_text("the deadline", [last]) + " passed"
 
     @property
     def _running(self) -> Executor:
@@ -578,6 +658,20 @@ class DispatchEnv(gym.Env):
 
     def _goals_achieved(self) -> int:
         return (self._running.world.props & self.task.goal_pos_bits).bit_count()
+
+
+def _conditions_bits(action) -> int:
+    """The propositions ground ``action`` needs (at start, over all, at end), as a bitset."""
+    bits = 0
+    for p in list(action.start.pre_pos.tolist()) + list(action.inv_pos.tolist()) + (
+            list(action.end.pre_pos.tolist()) if action.end is not None else []):
+        bits |= 1 << int(p)
+    return bits
+
+
+def _times_text(head: str, times: Sequence[float]) -> str:
+    """``"the deadline at 111"``, ``"the deadlines at 100, 111"``."""
+    return f"{head}{'s' if len(times) > 1 else ''} at {', '.join(f'{t:g}' for t in times)}"
 
 
 def _plan_of(result: PlannerResult) -> TimeTriggeredPlan:

@@ -241,6 +241,14 @@ def unreachable_goals(task: Task, props: int, values, tils: Sequence[Tuple[float
     until the propositions it needs at once can hold together (:func:`_pair_bounds`), and a
     count of the goals that compete for one consumable proposition
     (:func:`_competing_goals`)."""
+    loss = goal_loss(task, props, values, tils, strong)
+    return None if loss is None else loss[1]
+
+
+def goal_loss(task: Task, props: int, values, tils: Sequence[Tuple[float, int, bool]],
+              strong: bool = True) -> Optional[Tuple[Tuple[int, ...], str]]:
+    """As :func:`unreachable_goals`, with the goal propositions the proof is about: ``(goals,
+    why)``, or None."""
     static = _Actions.of(task)
     til_props = frozenset(p for _, p, _ in tils)
     window_props = til_props - static.adders
@@ -255,7 +263,7 @@ def unreachable_goals(task: Task, props: int, values, tils: Sequence[Tuple[float
     open_goals = [p for p in task.goal_pos.tolist() if not props >> p & 1]
     lost = [p for p in open_goals if math.isinf(schedule.est[p])]
     if lost:
-        return _lost_text(task, lost, "no relaxed schedule reaches ", tils)
+        return tuple(lost), _lost_text(task, lost, "no relaxed schedule reaches ", tils)
     if not strong:
         return None
     groups = temporal_groups(task, props, til_props)
@@ -266,9 +274,10 @@ def unreachable_goals(task: Task, props: int, values, tils: Sequence[Tuple[float
         schedule = _Schedule(layout, initial, til_adds, bounds)
         lost = [p for p in open_goals if math.isinf(schedule.est[p])]
         if lost:
-            return _lost_text(task, lost, "no relaxed schedule reaches ", tils,
-                              " once an action waits until what it needs at once can hold"
-                              " together (one member of each at-most-one group at a time)")
+            return tuple(lost), _lost_text(
+                task, lost, "no relaxed schedule reaches ", tils,
+                " once an action waits until what it needs at once can hold"
+                " together (one member of each at-most-one group at a time)")
     return _competing_goals(task, static, schedule, props, open_goals, til_adds, groups)
 
 
@@ -359,8 +368,8 @@ def _member_distances(static: _Actions, schedule: _Schedule, group: FrozenSet[in
 
 def _competing_goals(task: Task, static: _Actions, schedule: _Schedule, props: int,
                      open_goals: Sequence[int], til_adds: Dict[int, float],
-                     groups: Sequence[FrozenSet[int]]) -> Optional[str]:
-    """Why the open goals cannot all be reached when several can only be reached in time by
+                     groups: Sequence[FrozenSet[int]]) -> Optional[Tuple[Tuple[int, ...], str]]:
+    """The goals and why they cannot all be reached when several can only be reached in time by
     actions that use up one proposition true now (``(carrying_order r1)``: two deliveries of
     one load), or None.
 
@@ -417,9 +426,9 @@ def _competing_goals(task: Task, static: _Actions, schedule: _Schedule, props: i
         return None
     goals = " ".join(task.propositions[g] for g in needs)
     uses = " ".join(sorted({task.propositions[c] for s in needs.values() for c in s}))
-    return (f"the goals {goals} can only be reached in time by actions that use up {uses}, "
-            "and each of those serves one goal before it can be produced again "
-            "(otherwise deletes ignored, shortest durations)")
+    return tuple(needs), (f"the goals {goals} can only be reached in time by actions that use "
+                          f"up {uses}, and each of those serves one goal before it can be "
+                          "produced again (otherwise deletes ignored, shortest durations)")
 
 
 def _exclusive(static: _Actions, x: int, y: int, c: int,
