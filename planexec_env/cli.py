@@ -119,7 +119,8 @@ def _suite(args) -> int:
 def _eval(args) -> int:
     from training.evaluate import eval_command
 
-    return eval_command(out=args.out, suite=args.suite, policies=args.policies,
+    return eval_command(out=args.out, suite=args.suite, split=args.split,
+                        policies=args.policies,
                         runs=10 if args.full else args.runs, seed=args.seed, tasks=args.tasks,
                         planner=args.planner, initial_planner=args.initial_planner,
                         time_limit=args.time_limit, stochastic=args.stochastic,
@@ -202,7 +203,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("eval", help="run policies on a suite into a results file, then "
                                      "print paper 000's Table 4a")
-    ev.add_argument("--suite", default="paper")
+    ev.add_argument("--suite", default="paper", metavar="paper|hard|DIR",
+                    help="the paper suite (39 tasks), the hard tier, or a folder of problem "
+                         "files (in DIR/domain.pddl, else the Robot Delivery domain)")
+    ev.add_argument("--split", choices=["test", "train"], default=None,
+                    help="the hard tier's split (default: test, shipped; train: made from "
+                         "seeds)")
     ev.add_argument("--policies", type=_names, default=("ro", "rp"),
                     help="comma-separated baselines (ro, rp, ...), learned (the shipped "
                          "shared policy), learned_single, learned:DIR (default ro,rp)")
@@ -220,8 +226,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the world's stochastic model (default: the domain's stochastic.toml)")
     ev.add_argument("--planner", choices=["portfolio", "best", "kairos", "lpg"],
                     default="portfolio", help="the repair planner (default: LPG-td, then Kairos)")
-    ev.add_argument("--initial-planner", choices=["best", "portfolio", "kairos", "lpg"],
-                    default="best", help="the planner of each task's initial plan")
+    ev.add_argument("--initial-planner",
+                    choices=["reference", "best", "portfolio", "kairos", "lpg"],
+                    default="reference",
+                    help="each task's initial plan: reference (the shipped suites' best known "
+                         "plans; best elsewhere) or a planner")
     ev.add_argument("--time-limit", type=_positive_float, default=30.0, metavar="S",
                     help="the planners' wall-clock safety net for the initial plan and every "
                          "replan (their answers are bounded by search effort; a call that "

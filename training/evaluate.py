@@ -41,6 +41,7 @@ import baselines
 from planexec_env.domains.delivery import DOMAIN_FILE, resolve_stochastic
 from planexec_env.domains.delivery.suite import load_suite
 from planexec_env.envs import make_delivery_env
+from planexec_env.envs.delivery import REFERENCE
 from planexec_env.errors import StochasticModelError
 from planexec_env.planning import PLANNERS, plan_task
 from planexec_env.sim import StochasticModel
@@ -61,14 +62,15 @@ class EvalConfig:
     (for example ``{"ro": {"max_seconds": 2.0}}``); ``tasks`` restricts the suite to those
     names (None: all of it)."""
 
-    suite: str = "paper"
+    suite: str = "paper"        # "paper", "hard" or a folder of problem files
+    split: Optional[str] = None  # the hard tier's "test" (None: the default) or "train"
     policies: Tuple[str, ...] = ("ro", "rp")
     runs: int = 10
     seed: int = 0
     tasks: Optional[Tuple[str, ...]] = None
     stochastic: str = "default"
     planner: str = "portfolio"  # the repair planner; the initial plan: initial_planner
-    initial_planner: str = "best"
+    initial_planner: str = "reference"  # a shipped suite's reference plans, else "best"
     plan_time_limit: float = 30.0  # the planners' wall-clock safety net (see DispatchEnv)
     max_steps: int = 2000
     time_limit: float = 5000.0
@@ -81,6 +83,7 @@ class EvalConfig:
         part.pop("runs")
         part["tasks"] = list(self.tasks) if self.tasks else None
         part["stochastic_sha"] = _file_sha(self._stochastic_path())
+        part["suite_sha"] = suite_sha(self.entries())
         part["planexec"] = planexec_version()
         part["code_sha"] = code_sha()
         return part
@@ -94,7 +97,7 @@ class EvalConfig:
         return Path(path) if path else None
 
     def entries(self):
-        entries = load_suite(self.suite)
+        entries = load_suite(self.suite, self.split)
         if self.tasks:
             known = {e.name for e in entries}
             unknown = [t for t in self.tasks if t not in known]
@@ -114,6 +117,17 @@ def _file_sha(path: Optional[Path]) -> Optional[str]:
     if path is None:
         return None
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+def suite_sha(entries) -> str:
+    """A digest of a suite's files (problems, domains, reference plans): a folder's tasks
+    edited between two sweeps never mix into one table."""
+    digest = hashlib.sha256()
+    for e in entries:
+        for path in (e.domain_file, e.problem_file, e.plan_file):
+            if path:
+                digest.update(Path(path).read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def code_sha() -> str:
@@ -269,9 +283,11 @@ class EpisodeRunner:
             # only the tasks of the sweep are compiled and planned
             if is_learned(name):  # its kind of env: parallel for a multi-agent model
                 self._envs[key] = _learned(name).make_env(suite=c.suite, task=c.tasks or None,
+                                                          split=c.split,
                                                           **kwargs)
             else:
-                self._envs[key] = make_delivery_env(c.suite, task=c.tasks or None, **kwargs)
+                self._envs[key] = make_delivery_env(c.suite, task=c.tasks or None,
+                                                    split=c.split, **kwargs)
         return self._envs[key]
 
     def policy(self, name: str):
@@ -343,8 +359,11 @@ def _plan_initial(name: str) -> str:
     """In a worker: the initial plan of one suite task, into the on-disk plan cache (the
     workers then share the planning of the suite instead of each planning all of it)."""
     config = _RUNNER.config
-    entry = next(e for e in load_suite(config.suite) if e.name == name)
-    plan_task(entry.task(), config.initial_planner, config.plan_time_limit)
+    entry = _RUNNER.entries[name]
+    if config.initial_planner == REFERENCE and entry.plan_file:
+        return name  # shipped: nothing to plan
+    planner = "best" if config.initial_planner == REFERENCE else config.initial_planner
+    plan_task(entry.task(), planner, config.plan_time_limit)
     return name
 
 
@@ -357,7 +376,7 @@ def _local(config: EvalConfig, keys: Sequence[EpisodeKey], workers: int) -> Iter
 
     context = multiprocessing.get_context("spawn")
     with context.Pool(workers, initializer=_init_pool_worker, initargs=(config,)) as pool:
-        for _ in pool.imap_unordered(_plan_initial, [e.name for e in load_suite(config.suite)]):
+        for _ in pool.imap_unordered(_plan_initial, [e.name for e in config.entries()]):
             pass
         yield from pool.imap_unordered(_run_in_worker, keys, chunksize=1)
 
@@ -399,9 +418,11 @@ def check_config(config: EvalConfig) -> None:
     if isinstance(config.seed, bool) or not isinstance(config.seed, int):
         raise ValueError(f"seed: must be an integer, got {config.seed!r}")
     _check_planner(config.planner)
-    _check_planner(config.initial_planner)
-    config.entries()  # an unknown suite or task raises
-    check_stochastic(config.stochastic)
+    if config.initial_planner != REFERENCE:
+        _check_planner(config.initial_planner)
+    entries = config.entries()  # an unknown suite or task raises
+    for domain in sorted({e.domain_file for e in entries}):
+        check_stochastic(config.stochastic, domain)
 
 
 def check_workers(workers: int, backend: str) -> None:
@@ -414,10 +435,10 @@ def check_workers(workers: int, backend: str) -> None:
                          f"backend, got {workers!r}")
 
 
-def check_stochastic(stochastic) -> None:
-    """Loads and validates an EvalConfig's ``stochastic`` for the Robot Delivery domain's
-    action schemas and predicates; ValueError naming the file and the field."""
-    schemas, predicates = domain_names(DOMAIN_FILE)
+def check_stochastic(stochastic, domain_file: Union[str, Path] = DOMAIN_FILE) -> None:
+    """Loads and validates an EvalConfig's ``stochastic`` for a domain's action schemas and
+    predicates (default: Robot Delivery's); ValueError naming the file and the field."""
+    schemas, predicates = domain_names(domain_file)
     try:
         StochasticModel.resolve(resolve_stochastic(stochastic), schemas, predicates)
     except StochasticModelError as e:
@@ -510,9 +531,9 @@ def _progress(total: int, enabled: bool):
 # --- planexec eval --------------------------------------------------------------------------
 
 def eval_command(*, out: Union[str, Path] = "results/paper", suite: str = "paper",
-                 policies: Sequence[str] = ("ro", "rp"), runs: int = 3, seed: int = 0,
+                 split: Optional[str] = None, policies: Sequence[str] = ("ro", "rp"), runs: int = 3, seed: int = 0,
                  tasks: Optional[Sequence[str]] = None, planner: str = "portfolio",
-                 initial_planner: str = "best", time_limit: float = 30.0,
+                 initial_planner: str = "reference"  # a shipped suite's reference plans, else "best", time_limit: float = 30.0,
                  stochastic: str = "default", ro_max_seconds: Optional[float] = None,
                  workers: int = 1, backend: str = "local", address: Optional[str] = None,
                  progress: bool = True) -> int:
@@ -521,7 +542,7 @@ def eval_command(*, out: Union[str, Path] = "results/paper", suite: str = "paper
     ``out/table4a.{md,csv,png}``. Returns 1 if an episode raised, else 0; a bad setting
     raises ValueError before any episode or file."""
     options = {} if ro_max_seconds is None else {"ro": {"max_seconds": ro_max_seconds}}
-    config = EvalConfig(suite=suite, policies=tuple(policies), runs=runs, seed=seed,
+    config = EvalConfig(suite=suite, split=split, policies=tuple(policies), runs=runs, seed=seed,
                         tasks=None if tasks is None else tuple(tasks), planner=planner,
                         initial_planner=initial_planner, plan_time_limit=time_limit,
                         stochastic=stochastic, policy_options=options)

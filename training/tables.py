@@ -28,6 +28,7 @@ from .stats import Z95, Comparison, compare, coverage_interval, reference
 GROUPS: Tuple[Tuple[str, str, Optional[int]], ...] = (
     ("df2", "Deadline-free, 2 orders", 2),
     ("df3", "Deadline-free, 3 orders", 3),
+    ("df4", "Deadline-free, 4+ orders", 4),  # the hard tier and folders (not in the paper)
     ("dl", "With deadlines", None),
 )
 # Table 4a of paper 000: (coverage, average replans, average actions executed)
@@ -92,7 +93,8 @@ def label(policy: str) -> str:
 def group_of(row: dict) -> str:
     if row["deadlines"]:
         return "dl"
-    return "df2" if int(row["orders"]) <= 2 else "df3"
+    orders = int(row["orders"] or 0)
+    return "df2" if orders <= 2 else "df3" if orders == 3 else "df4"
 
 
 wilson = coverage_interval  # the 95% Wilson score interval (training.stats), by its old name
@@ -340,7 +342,8 @@ def plot(cells: Sequence[Cell], path: Path) -> None:
                        zorder=3, s=40, linewidths=1.5)
         ax.set_xticks(range(len(groups)))
         ax.set_xticklabels([{"df2": "no deadline\n2 orders", "df3": "no deadline\n3 orders",
-                             "dl": "deadlines"}[g] for g in groups])
+                             "df4": "no deadline\n4+ orders", "dl": "deadlines"}[g]
+                            for g in groups])
         ax.set_title(title, fontsize=10)
         if metric == "coverage":
             ax.set_ylim(0, 1.05)

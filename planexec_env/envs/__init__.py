@@ -38,12 +38,13 @@ def pettingzoo_name(env_id: str) -> str:
 def make_delivery_env(suite: Optional[str] = "paper",
                       task: Union[None, str, Sequence[str]] = None,
                       generator: Optional[dict] = None, stochastic="default",
-                      **kwargs) -> DeliveryEnv:
+                      split: Optional[str] = None, **kwargs) -> DeliveryEnv:
     """The Robot Delivery env (``planexec/Delivery-v0`` without gymnasium's wrappers): the
     paper suite (all 39 tasks, or ``task=`` one of them or a list of their names: only those
     are compiled and planned), or the generator with its parameters
-    (``generator={"machines": 3, "locations": 5, ...}``). See :class:`DeliveryEnv`."""
-    return DeliveryEnv(suite, task, generator, stochastic, **kwargs)
+    (``generator={"machines": 3, "locations": 5, ...}``); ``suite="hard"`` with ``split``
+    for the hard tier. See :class:`DeliveryEnv`."""
+    return DeliveryEnv(suite, task, generator, stochastic, split, **kwargs)
 
 
 def make_dispatch_env(domain: Union[str, Path], problem: Union[str, Path],

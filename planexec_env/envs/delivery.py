@@ -11,14 +11,19 @@ from ..domains.delivery import DOMAIN_FILE, generate, resolve_stochastic
 from ..domains.delivery.suite import load_suite
 from .dispatch import DispatchEnv
 
+#: ``initial_planner`` of the Robot Delivery env's default: a shipped suite's reference plans
+REFERENCE = "reference"
+
 
 def delivery_kwargs(suite: Optional[str] = "paper",
                     task: Union[None, str, Sequence[str]] = None,
-                    generator: Optional[dict] = None, stochastic="default", **kwargs) -> dict:
+                    generator: Optional[dict] = None, stochastic="default",
+                    split: Optional[str] = None, **kwargs) -> dict:
     """DispatchEnv arguments for the Robot Delivery domain (see :class:`DeliveryEnv`)."""
     stochastic = resolve_stochastic(stochastic)
     tasks = None
     gen = None
+    plans: dict = {}
     if generator is not None:
         folder = Path(tempfile.mkdtemp(prefix="planexec-generated-"))
         params = dict(generator)
@@ -30,14 +35,19 @@ def delivery_kwargs(suite: Optional[str] = "paper",
                 path.write_text(problem.to_pddl())
             return problem.name, str(DOMAIN_FILE), str(path)
     else:
-        entries = load_suite(suite)
+        entries = load_suite(suite, split)
         if task is not None:
             wanted = [task] if isinstance(task, str) else list(task)
             unknown = sorted(set(wanted) - {e.name for e in entries})
             if unknown:
                 raise ValueError(f"no task {', '.join(map(repr, unknown))} in suite {suite!r}")
             entries = [e for e in entries if e.name in set(wanted)]
-        tasks = [(e.name, str(DOMAIN_FILE), e.problem_file) for e in entries]
+        tasks = [e.source() for e in entries]
+        plans = {e.problem_file: e.plan_file for e in entries if e.plan_file}
+    if kwargs.get("initial_planner", REFERENCE) == REFERENCE:
+        # the suite's reference plans where it ships them, the "best" planner elsewhere
+        kwargs["initial_planner"] = "best"
+        kwargs.setdefault("initial_plans", plans)
     return dict(tasks=tasks, generator=gen, stochastic=stochastic, **kwargs)
 
 
@@ -46,7 +56,10 @@ class DeliveryEnv(DispatchEnv):
     suite and its stochastic model filled in.
 
     ## Arguments
-    suite: the shipped suite (``"paper"``, 39 tasks); task: one task of the suite by name,
+    suite: a shipped suite (``"paper"``, 39 tasks; ``"hard"``, the hard tier) or a folder of
+    problem files; split: the hard tier's ``"test"`` (default) or ``"train"`` split; the
+    shipped suites' episodes start from their reference plans (the best plans known) while
+    ``initial_planner`` is ``"reference"`` (the default; a planner's name plans them instead); task: one task of the suite by name,
     or a list of names (only those are compiled and planned); generator: a dict of
     ``generate()``'s parameters instead of the suite (``{"machines": 3, "locations": 5,
     ...}``: each reset makes a new problem); stochastic: ``"default"`` (the domain's
@@ -56,5 +69,7 @@ class DeliveryEnv(DispatchEnv):
 
     def __init__(self, suite: Optional[str] = "paper",
                  task: Union[None, str, Sequence[str]] = None,
-                 generator: Optional[dict] = None, stochastic="default", **kwargs):
-        super().__init__(**delivery_kwargs(suite, task, generator, stochastic, **kwargs))
+                 generator: Optional[dict] = None, stochastic="default",
+                 split: Optional[str] = None, **kwargs):
+        super().__init__(**delivery_kwargs(suite, task, generator, stochastic, split,
+                                           **kwargs))

@@ -12,6 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..planning import PlanCache, PlannerResult, plan_task
+from ..planning.reference import shipped_plan
 from ..plans.graph import build_plan_graph
 from ..plans.time_triggered import TimeTriggeredPlan
 from ..sim import EXECUTING, Executor, GroundModel, ReplanRepairer, StochasticModel
@@ -198,7 +199,9 @@ class DispatchEnv(gym.Env):
     domain_file, problem_file)`` instead; stochastic: the TOML model (None: deterministic);
     planner: the repair planner ("portfolio": effort-bounded LPG-td, then Kairos);
     initial_planner: the planner of the plan an episode starts from ("best": the best of eight
-    LPG-td seeds, then action elimination; computed once per task and cached);
+    LPG-td seeds, then action elimination; computed once per task and cached); initial_plans:
+    ``{problem file: plan file}``, plans to start from instead (the shipped suites' reference
+    plans; each is checked once, when first used);
     plan_time_limit: the planners' wall-clock safety net in seconds (their answers are bounded
     by search effort; a call that reaches this limit is counted in ``info["clock_limited"]``);
     repairer: what REPAIR calls (default: replan with ``planner``); max_nodes, max_props,
@@ -234,12 +237,14 @@ class DispatchEnv(gym.Env):
                  reward: Optional[RewardConfig] = None, max_steps: int = 2000,
                  time_limit: float = 5000.0, render_mode: Optional[str] = None,
                  repair_when: str = "always", symbolic_info: bool = True,
-                 dynamic: Sequence[str] = (), owner_type: str = "robot"):
+                 dynamic: Sequence[str] = (), owner_type: str = "robot",
+                 initial_plans: Optional[Dict[str, str]] = None):
         if not tasks and generator is None:
             raise ValueError("give tasks=[(name, domain, problem), ...] or a generator")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
         self.tasks = list(tasks or [])
+        self.initial_plans = {str(k): str(v) for k, v in (initial_plans or {}).items()}
         self.dynamic = tuple(dynamic)
         self.generator = generator
         self.planner = planner
@@ -272,9 +277,10 @@ class DispatchEnv(gym.Env):
                              f"{plan_time_limit!r}")
         self._models: Dict[str, GroundModel] = {}
         self._task_cache: Dict[Tuple[str, str], Task] = {}
-        samples = [self._load(d, p) for _, d, p in self.tasks]
+        sources = [(d, p) for _, d, p in self.tasks]
         if generator is not None:
-            samples.append(self._load(*generator(0)[1:]))
+            sources.append(tuple(generator(0)[1:]))
+        samples = [self._load(d, p) for d, p in sources]
         self._schemas = list(schemas) if schemas is not None else sorted(
             {a.schema for t in samples for a in t.actions})
         # read and checked once, here: a bad model fails at make, not at reset
@@ -282,7 +288,7 @@ class DispatchEnv(gym.Env):
             stochastic, {a.schema for t in samples for a in t.actions})
         self.owner_type = owner_type
         robots_seen = max((len(t.objects_of_type(owner_type)) for t in samples), default=0)
-        plans = [_plan_of(self._initial_plan(t)) for t in samples]
+        plans = [_plan_of(self._initial_plan(t, p)) for t, (_, p) in zip(samples, sources)]
         plan_nodes = 1 + 2 * max((len(p.steps) for p in plans), default=1)
         if max_edges is None:
             max_edges = max(128, 2 * max((len(build_plan_graph(t, p).edges)
@@ -333,8 +339,12 @@ class DispatchEnv(gym.Env):
             self._models[task.content_hash] = GroundModel(task, self._stochastic_source)
         return self._models[task.content_hash]
 
-    def _initial_plan(self, task: Task) -> PlannerResult:
-        """The planner's solved result for ``task`` (through the on-disk plan cache)."""
+    def _initial_plan(self, task: Task, problem_file: Optional[str] = None) -> PlannerResult:
+        """The shipped reference plan of ``problem_file`` (``initial_plans``), else the
+        planner's solved result for ``task`` (through the on-disk plan cache)."""
+        shipped = self.initial_plans.get(str(problem_file)) if problem_file else None
+        if shipped is not None:
+            return shipped_plan(task, shipped)
         result = plan_task(task, self.initial_planner, self.plan_time_limit)
         if not result.solved:
             raise RuntimeError(f"task {task.name}: the planner found no initial plan "
@@ -361,7 +371,7 @@ class DispatchEnv(gym.Env):
         self.task_name = source[0]
         task = self._load(source[1], source[2])
         self.task = task
-        initial = self._initial_plan(task)
+        initial = self._initial_plan(task, source[2])
         self.executor = Executor(task, self._model(task), self.np_random, self.repairer,
                                  threshold=self.threshold)
         self.executor.max_nodes = self.max_nodes  # a repair returns no longer plan

@@ -1,43 +1,155 @@
-"""The shipped paper suite: 30 deadline-free tasks and 9 with deadlines (see make_suite)."""
+"""The task suites: the shipped paper suite, the hard tier, and any folder of problem files.
+
+- ``"paper"``: paper 000's 39 tasks (``suite/``, see :mod:`.make_suite`);
+- ``"hard"``: the hard tier (``suite_hard/``, see :mod:`.make_hard_suite`); ``split="test"``
+  (the default) is shipped as files, ``split="train"`` is made from seeds on demand;
+- a folder: every ``*.pddl`` problem file in it (sorted by name), in the folder's
+  ``domain.pddl`` when there is one, else in the Robot Delivery domain.
+
+Each entry carries what the evaluation tables need (orders, deadlines) and, for the shipped
+suites, its reference plan: the best plan known, which is the env's initial plan for it.
+"""
 
 from __future__ import annotations
 
 import functools
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import List, Optional, Tuple
 
-from . import DOMAIN_FILE, SUITE_DIR
+from . import DOMAIN_FILE, HERE, SUITE_DIR
 from ...task import load_task
+
+HARD_DIR = HERE / "suite_hard"
+SHIPPED = ("paper", "hard")
+SPLITS = ("test", "train")
 
 
 @dataclass(frozen=True)
 class SuiteEntry:
+    """One task of a suite.
+
+    Attributes:
+        name: the task's name (unique in its suite).
+        problem_file, domain_file: its PDDL files.
+        deadlines: whether its goals have due times (TILs that delete facts).
+        params: the generator's parameters (``orders``, ...), or what is known of a file.
+        deadline: the orders' due time, when they share one.
+        plan_file: its reference plan (the env's initial plan), or None: planned at reset.
+        best_makespan, lower_bound: the reference plan's makespan and a proven lower bound.
+    """
+
     name: str
     problem_file: str
     deadlines: bool
     params: dict = field(default_factory=dict)
     deadline: Optional[float] = None
+    domain_file: str = str(DOMAIN_FILE)
+    plan_file: Optional[str] = None
+    best_makespan: Optional[float] = None
+    lower_bound: Optional[float] = None
 
     @property
-    def orders(self) -> int:
-        return int(self.params["orders"])
+    def orders(self) -> Optional[int]:
+        value = self.params.get("orders")
+        return None if value is None else int(value)
 
     def task(self):
-        return load_task(DOMAIN_FILE, self.problem_file)
+        return load_task(self.domain_file, self.problem_file)
+
+    def source(self) -> Tuple[str, str, str]:
+        """``(name, domain file, problem file)``, as DispatchEnv's ``tasks`` lists them."""
+        return self.name, self.domain_file, self.problem_file
 
 
-def load_suite(name: Optional[str] = "paper") -> List[SuiteEntry]:
-    """The entries of a suite, in manifest order (the manifest is read once per process); an
-    unknown name (None included) is a ValueError."""
-    if name != "paper":
-        raise ValueError(f"unknown suite {name!r}; the shipped suite is 'paper'")
-    return list(_entries(str(SUITE_DIR / "manifest.json")))
+def load_suite(name: Optional[str] = "paper", split: Optional[str] = None) -> List[SuiteEntry]:
+    """The entries of a suite, in manifest order (a manifest is read once per process).
+
+    Args:
+        name: ``"paper"``, ``"hard"`` or a folder of problem files.
+        split: the hard tier's ``"test"`` (default) or ``"train"`` split; None for the others.
+
+    Raises:
+        ValueError: an unknown suite or split, a folder without problem files.
+    """
+    if split is not None and split not in SPLITS:
+        raise ValueError(f"unknown split {split!r}; choose one of {', '.join(SPLITS)}")
+    if name == "paper":
+        if split is not None:
+            raise ValueError("the paper suite has no splits; --split is for --suite hard")
+        return list(_entries(str(SUITE_DIR / "manifest.json")))
+    if name == "hard":
+        if split == "train":
+            from .make_hard_suite import train_split
+
+            return train_split()
+        return list(_entries(str(HARD_DIR / "manifest.json")))
+    if name is not None and Path(name).is_dir():
+        if split is not None:
+            raise ValueError(f"suite folder {name}: a folder has no splits")
+        return folder_suite(name)
+    raise ValueError(f"unknown suite {name!r}; the shipped suites are 'paper' and 'hard', or "
+                     f"give a folder of PDDL problem files")
 
 
-@functools.lru_cache(maxsize=4)
+@functools.lru_cache(maxsize=8)
 def _entries(manifest_file: str) -> Tuple[SuiteEntry, ...]:
+    folder = Path(manifest_file).parent
     manifest = json.loads(Path(manifest_file).read_text())
-    return tuple(SuiteEntry(t["name"], str(SUITE_DIR / t["file"]), t["deadlines"], t["params"],
-                            t.get("deadline")) for t in manifest["tasks"])
+    return tuple(entry_of(t, folder) for t in manifest["tasks"])
+
+
+def entry_of(record: dict, folder: Path) -> SuiteEntry:
+    """A manifest record as a SuiteEntry (its files relative to ``folder``)."""
+    plan = record.get("plan")
+    return SuiteEntry(record["name"], str(folder / record["file"]), bool(record["deadlines"]),
+                      record.get("params", {}), record.get("deadline"),
+                      plan_file=None if plan is None else str(folder / plan),
+                      best_makespan=record.get("best_makespan"),
+                      lower_bound=record.get("lower_bound"))
+
+
+_GOAL = re.compile(r"\(:goal", re.IGNORECASE)
+_TIL_DELETE = re.compile(r"\(\s*at\s+[-+]?\d[\d.]*\s+\(\s*not\b", re.IGNORECASE)
+
+
+def folder_suite(folder) -> List[SuiteEntry]:
+    """Every problem file of ``folder`` (``*.pddl`` but ``domain.pddl``, sorted by name) in
+    ``folder/domain.pddl``, or in the Robot Delivery domain when the folder has none. A
+    problem with a TIL that deletes a fact counts as one with deadlines; its number of goal
+    facts is its ``orders``."""
+    path = Path(folder)
+    domain = path / "domain.pddl"
+    files = sorted(p for p in path.glob("*.pddl") if p.name != "domain.pddl")
+    if not files:
+        raise ValueError(f"suite folder {path}: no PDDL problem files (*.pddl) in it")
+    entries = []
+    for problem in files:
+        text = problem.read_text()
+        if not _GOAL.search(text):
+            raise ValueError(f"{problem}: not a PDDL problem file (no :goal)")
+        entries.append(SuiteEntry(problem.stem, str(problem), bool(_TIL_DELETE.search(text)),
+                                  {"orders": _goal_count(text)},
+                                  domain_file=str(domain if domain.exists() else DOMAIN_FILE)))
+    names = [e.name for e in entries]
+    if len(set(names)) != len(names):
+        raise ValueError(f"suite folder {path}: two problem files share a name")
+    return entries
+
+
+def _goal_count(text: str) -> int:
+    """The number of positive goal atoms of a problem text (its ``(:goal ...)`` section)."""
+    start = _GOAL.search(text)
+    if start is None:
+        return 0
+    depth, body = 0, []
+    for ch in text[start.start():]:
+        depth += ch == "("
+        depth -= ch == ")"
+        body.append(ch)
+        if depth == 0:
+            break
+    atoms = re.findall(r"\(\s*([^\s()]+)[^()]*\)", "".join(body)[1:])
+    return sum(1 for a in atoms if a.lower() not in ("and", "not", ":goal"))
