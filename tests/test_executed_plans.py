@@ -150,8 +150,8 @@ def test_doors_need_concurrency_and_kairos_solves_them(doors_task):
 
 
 def test_doors_with_lpg(doors_task):
-    """LPG-td 1.4 gives up on required concurrency (its search limit, UNSOLVABLE); a plan it
-    does return must be valid."""
+    """LPG-td 1.4 gives up on required concurrency (its search limit: a TIMEOUT, LPG-td's
+    verdicts are no proofs); a plan it does return must be valid."""
     result = plan_task(doors_task, "lpg", 10)
     if not result.solved:
         assert result.status in (PlanStatus.UNSOLVABLE, PlanStatus.TIMEOUT), result.reason

@@ -103,10 +103,12 @@ def test_bounded_lpg_is_deterministic_and_valid(example_task):
     assert check_texts(example_task.domain_pddl, example_task.problem_pddl, runs[0].plan)
 
 
-def test_lpg_proves_unreachable_goals_unsolvable(deadline_example):
+def test_lost_deadline_is_proved_by_kairos_not_lpg(deadline_example):
+    """LPG-td's "goals cannot be reached" is not a proof (it cannot plan required
+    concurrency): a TIMEOUT; Kairos' TIL analysis proves the lost deadline."""
     task = load_task(DOMAIN_FILE, deadline_example(1))
     result = bounded_lpg().solve_pddl(task.domain_pddl, task.problem_pddl, 20)
-    assert result.status in (PlanStatus.UNSOLVABLE, PlanStatus.TIMEOUT), result.reason
+    assert result.status is PlanStatus.TIMEOUT, result.reason
     assert not result.clock_limited
     portfolio = PortfolioPlanner().solve_pddl(task.domain_pddl, task.problem_pddl, 20)
     assert portfolio.status is PlanStatus.UNSOLVABLE and not portfolio.clock_limited, \

@@ -156,9 +156,10 @@ class DispatchEnv(gym.Env):
 
     ## Episode End
     ``terminated`` when the goal holds and no action is executing (success), or at a dead end:
-    the repairer finds no plan (planner timeout, unsolvable, crash: the reason is in
-    ``info["failure_reason"]``; when nothing can be dispatched and nothing is ahead, REPAIR
-    is the only action offered). ``truncated`` after
+    the repairer finds no plan (planner effort bound reached at the ladder's last level,
+    planner timeout, unsolvable, crash: the reason is in ``info["failure_reason"]``, and
+    ``info["planner_limited"]`` is 1 unless a proof or a crash ended it; when nothing can be
+    dispatched and nothing is ahead, REPAIR is the only action offered). ``truncated`` after
     ``max_steps`` steps or when the clock passes ``time_limit``.
 
     ## Info
@@ -170,7 +171,14 @@ class DispatchEnv(gym.Env):
     since the last dispatch: ``action_failed``, ``temporal_violation``, ``precondition_false``,
     ``no_trigger``), ``clock_limited`` (calls that ended on a wall-clock safety net: planner
     calls, dispatcher decisions; while it is 0 the episode is a function of the code, task,
-    model, seed and settings alone), ``clock``, ``task``. Every entry is deterministic, so seed
+    model, seed and settings alone), ``repair_effort_level`` (int: the highest level of the
+    repair planner's effort ladder a REPAIR of the episode needed, 0 for the cheap first level
+    or no planner call; a REPAIR whose bounded portfolio finds no plan and proves nothing is
+    retried with bounds 4 and 16 times larger before it fails, docs/planners.md),
+    ``planner_limited`` (int: 1 when the episode ended on a REPAIR whose planner stopped on a
+    bound, its last effort level's or the clock's, rather than on a proof that no plan exists;
+    ``failure_reason`` then says "planner effort bound reached at level K" or "planner
+    timeout"; else 0), ``clock``, ``task``. Every entry is deterministic, so seed
     tests may compare whole infos: wall-clock timings are not in ``info`` but in
     :meth:`timings`.
 
@@ -367,6 +375,7 @@ class DispatchEnv(gym.Env):
         self._goal_count = self._goals_achieved()
         self._failures_seen = 0
         self._failure_reason = ""
+        self._planner_limited = False
         self._terminated = False
         self._last_invalid = False
         self._mask_key = None
@@ -427,6 +436,7 @@ class DispatchEnv(gym.Env):
             self._owners_and_schemas()  # the plan graph may be new
             if not result.ok and not ex.done:
                 self._failure_reason = f"repair failed: {result.reason}"
+                self._planner_limited = result.planner_limited
                 self._terminated = True
             return -cfg.replan
         ex.dispatch(action)
@@ -499,7 +509,8 @@ class DispatchEnv(gym.Env):
                 "success": bool(ex.done), "gat": m.goal_time,
                 "failure_reason": m.failure_reason or self._failure_reason,
                 "replan_causes": dict(m.replan_causes), "clock_limited": m.clock_limited,
-                "clock": ex.now}
+                "repair_effort_level": m.repair_effort_level,
+                "planner_limited": int(self._planner_limited), "clock": ex.now}
         if self.symbolic_info:
             info["symbolic"] = SymbolicView(ex)
         return info

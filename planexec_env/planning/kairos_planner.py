@@ -265,6 +265,19 @@ class KairosPlanner:
             settings["goals_max_limits"] = self.goals_max_limits
         return settings
 
+    def escalated(self, level: int) -> "KairosPlanner":
+        """This planner at level ``level`` of an effort ladder
+        (:func:`~planexec_env.planning.portfolio.escalate`): every preset's expansion bound,
+        and the ``goals`` preset's phase factor and per-goal limits when they are set,
+        ``4 ** level`` times larger (level 0: itself). Still bounded by effort alone."""
+        if level <= 0:
+            return self
+        factor = 4 ** int(level)
+        return KairosPlanner(tuple((name, limit * factor) for name, limit in self.search),
+                             self.anytime, self.engine, self.seed, self.threads,
+                             goals_max_factor=self.goals_max_factor * factor,
+                             goals_max_limits=self.goals_max_limits * factor)
+
     def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
                    epsilon: Optional[float] = None,
                    max_steps: Optional[int] = None) -> PlannerResult:

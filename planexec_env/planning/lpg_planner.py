@@ -72,10 +72,12 @@ class LPGPlanner:
     same inputs give the same plan on any machine and under any load (measured: identical
     plans from runs at once on a busy machine). When the local search gives up, LPG runs a
     best-first search whose effort is not bounded; ``best_first=False`` switches it off, so
-    that every call ends on its effort bound ("search limit exceeded": a TIMEOUT that is not
-    clock-limited) or on a proof ("goals can not be reached": UNSOLVABLE). The CPU-time
-    limit (``-cputime``) and the kill stay as the safety net: a call that ends on them is
-    marked ``clock_limited``.
+    that every call ends on its effort bound ("search limit exceeded"). LPG-td is not
+    complete for PDDL2.1 (it cannot plan required concurrency), so none of its negative
+    answers is a proof: "search limit exceeded", "goals can not be reached", "problem proven
+    unsolvable" all come back as a TIMEOUT that is not clock-limited ("no plan found", the
+    verdict in the reason), never UNSOLVABLE. The CPU-time limit (``-cputime``) and the kill
+    stay as the safety net: a call that ends on them is marked ``clock_limited``.
 
     Args:
         seed: LPG's random seed (``-seed``), so runs are repeatable.
@@ -151,21 +153,14 @@ class LPGPlanner:
                     f"lpg killed by signal {-run.returncode}"), stderr=tail, **base)
             written = Path(out).read_text() if os.path.exists(out) else None
             text = stdout.lower()
-            if "goals of the planning problem can not be reached" in text:
-                return PlannerResult(PlanStatus.UNSOLVABLE, None, reason=(
-                    "lpg: the goals cannot be reached"), clock_limited=False, **base)
             if "max time exceeded" in text:
                 return PlannerResult(PlanStatus.TIMEOUT, None, reason=(
                     f"no plan within {time_limit:g} s of CPU time (lpg)"), clock_limited=True,
                     **base)
-            if written is None and "search limit exceeded" in text and not self.best_first:
-                return PlannerResult(PlanStatus.TIMEOUT, None, reason=(
-                    "no plan within lpg's search bounds"), clock_limited=False, **base)
             if written is not None and any(line.strip().lower() == "no solution"
                                            for line in written.splitlines()):
                 # LPG-ADAPT writes its verdict into the plan file
-                return PlannerResult(PlanStatus.UNSOLVABLE, None,
-                                     reason="lpg: no solution", **base)
+                return _gave_up("lpg: no solution", base)
             if written is not None:
                 try:
                     plan = TimeTriggeredPlan.from_text(written, "lpg plan")
@@ -173,17 +168,47 @@ class LPGPlanner:
                     return PlannerResult(PlanStatus.CRASH, None, reason=str(e), stderr=tail,
                                          **base)
                 return PlannerResult(PlanStatus.SOLVED, plan, **base)
-            if "unsolvable" in text or "no solution" in text or "goals are not reachable" in text:
-                return PlannerResult(PlanStatus.UNSOLVABLE, None, reason="lpg: no plan exists",
-                                     **base)
+            for marker, verdict in _VERDICTS:
+                if marker in text:
+                    return _gave_up(verdict, base)
             if run.returncode != 0:
                 return PlannerResult(PlanStatus.CRASH, None, reason=(
                     f"lpg exited with code {run.returncode}"), stderr=tail, **base)
             if "max time" in text or "cpu time" in text or elapsed >= time_limit * 0.9:
                 return PlannerResult(PlanStatus.TIMEOUT, None, reason=(
                     f"no plan within {time_limit:g} s"), **base)
-            return PlannerResult(PlanStatus.UNSOLVABLE, None, reason="lpg found no plan",
-                                 stderr=tail, **base)
+            return _gave_up("lpg found no plan", base, stderr=tail)
+
+    def escalated(self, level: int) -> "LPGPlanner":
+        """This planner at level ``level`` of an effort ladder
+        (:func:`~planexec_env.planning.portfolio.escalate`): ``2 ** level`` times the restarts
+        (level 0: itself). LPG-td's restarts grow slower than Kairos' expansions: on the
+        false-dead-end repro, 8 restarts of 500 steps take 0.4 s and 32 take 17 s."""
+        if level <= 0:
+            return self
+        return LPGPlanner(self.seed, self.extra_args, self.search_steps,
+                          self.restarts * 2 ** int(level), self.repeats, self.best_first)
+
+
+#: LPG-td's negative verdicts, in the order they are checked: its search gave up, or its
+#: planning-graph analyses of the problem's classical skeleton found the goals unreachable.
+#: None is a proof for PDDL2.1: LPG-td cannot plan required concurrency (an action that
+#: needs another's effect over all, ``tests/data/false_dead_end``), so its skeleton
+#: analyses and its best-first search may declare a solvable temporal problem unsolvable.
+_VERDICTS = (
+    ("goals of the planning problem can not be reached", "lpg: the goals cannot be reached"),
+    ("problem proven unsolvable", "lpg: its best-first search space is empty"),
+    ("unsolvable since at the fixpoint level", "lpg: the goals are mutex or not reachable"),
+    ("no plan will solve it", "lpg: the goal simplifies to false"),
+    ("search limit exceeded", "no plan within lpg's search bounds"),
+)
+
+
+def _gave_up(verdict: str, base: ResultFields, stderr: str = "") -> PlannerResult:
+    """LPG-td's negative answer: a TIMEOUT that no clock decided ("no plan found"), never
+    UNSOLVABLE (see :data:`_VERDICTS`)."""
+    return PlannerResult(PlanStatus.TIMEOUT, None, reason=f"{verdict} (not a proof)",
+                         stderr=stderr, clock_limited=False, **base)
 
 
 def bounded_lpg(seed: int = 1) -> LPGPlanner:

@@ -17,6 +17,12 @@ is a function of the texts and the settings; the time limit is the safety net.
 
 Plans from members that do not validate their own output (LPG-td) are checked with Kairos'
 validator before they count.
+
+The repair portfolio climbs an **effort ladder** (:func:`escalate`, :data:`LEVELS`): a call
+that ends with no plan on an effort bound (not a proof, no clock) is tried again with every
+member's bounds larger (:meth:`PortfolioPlanner.members_at`), the same ladder every time, so
+that an answer stays a function of the texts and the settings and a solvable problem that the
+cheap first level misses is not declared a dead end.
 """
 
 from __future__ import annotations
@@ -24,7 +30,7 @@ from __future__ import annotations
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
-from typing import Dict, List, Optional, Sequence, cast
+from typing import Callable, Dict, List, Optional, Sequence, cast
 
 from .kairos_planner import KairosPlanner
 from .lpg_planner import bounded_lpg
@@ -60,6 +66,41 @@ def bounded_kairos() -> KairosPlanner:
     return KairosPlanner(search=(("goals", 20000),), goals_max_factor=1, goals_max_limits=1)
 
 
+#: The repair portfolio's effort ladder: levels 0, 1, 2. Level k runs every member's
+#: ``escalated(k)`` (Kairos: ``4 ** k`` times its expansion bounds, phases and per-goal limits;
+#: LPG-td: ``2 ** k`` times its restarts). Measured on ``tests/data/false_dead_end`` (required
+#: concurrency): level 0 and level 1 miss its plan, level 2 finds it (docs/planners.md).
+LEVELS = 3
+
+
+def escalates(result: PlannerResult) -> bool:
+    """Whether the next level of an effort ladder may answer what ``result`` did not: no
+    plan, ended on an effort bound (a TIMEOUT, not a proof), and no wall-clock safety net
+    involved (the time is spent; a larger bound would meet it again)."""
+    return result.status is PlanStatus.TIMEOUT and not result.clock_limited
+
+
+def escalate(levels: int, solve_level: Callable[[int], PlannerResult]) -> PlannerResult:
+    """``solve_level(0)``, then ``solve_level(1)``, ... while the answer :func:`escalates`,
+    up to ``levels - 1``. The answer carries the level that gave it (``effort_level``), the
+    time of every level tried, and ``clock_limited`` if any level was; on no plan,
+    ``effort_limited`` says that the last level's effort bound was reached (the reason then
+    says so). A level 0 answer is ``solve_level(0)``'s with only its time summed."""
+    spent, clock = 0.0, False
+    for level in range(max(1, int(levels))):
+        result = solve_level(level)
+        spent += result.time
+        clock |= bool(result.clock_limited)
+        if not escalates(result):
+            break
+    limited = escalates(result) and not clock
+    if limited:
+        result = replace(result, reason=f"effort bound reached at level {level}: "
+                                        f"{result.reason}"[:1000])
+    return replace(result, time=spent, clock_limited=clock, effort_level=level,
+                   effort_limited=limited)
+
+
 class PortfolioPlanner:
     """Planners tried in turn; the first valid plan within ``max_steps`` answers.
 
@@ -67,38 +108,81 @@ class PortfolioPlanner:
     binary missing, an OS error) is a CRASH in the reason and the next member is tried. A call
     is ``clock_limited`` when any member's was.
 
+    With no plan and no proof on effort bounds, the call climbs the effort ladder
+    (:func:`escalate`): level k runs :meth:`members_at` ``(k)``, each level under its own
+    ``time_limit`` (the safety net). :meth:`solve_level` runs one level; callers with a
+    cache (:class:`~planexec_env.sim.repair.PlannerRepairer`) climb it themselves, one cache
+    entry per level (:meth:`level_settings`). Level 0 is the portfolio without a ladder.
+
     Args:
         members: planner objects (default: effort-bounded LPG-td, then Kairos' ``goals``
             preset bounded to its first phase, :func:`bounded_kairos`).
         eliminate: remove single steps whose removal leaves the plan valid (greedy action
             elimination without pairs: about 4% of a repair's time on the env_step workload,
             where pairs would cost about 50%).
+        levels: the effort ladder's levels (1: no ladder); only members with an
+            ``escalated(level)`` method climb it (a portfolio of none has one level).
     """
 
     name = "portfolio"
     checks_own_plans = True  # each member's plan is checked (_checked)
     supports_max_steps = True
 
-    def __init__(self, members: Optional[Sequence[Planner]] = None, eliminate: bool = True):
+    def __init__(self, members: Optional[Sequence[Planner]] = None, eliminate: bool = True,
+                 levels: int = LEVELS):
         self.eliminate = bool(eliminate)
         self.members: List[Planner] = (list(members) if members is not None
                                        else [bounded_lpg(), bounded_kairos()])
         if not self.members:
             raise ValueError("members: give at least one planner")
+        if int(levels) < 1:
+            raise ValueError(f"levels must be a positive integer, got {levels!r}")
+        climbs = any(callable(getattr(m, "escalated", None)) for m in self.members)
+        self.levels = int(levels) if climbs else 1
+
+    def members_at(self, level: int) -> List[Planner]:
+        """The members of ladder level ``level``: level 0 the members, level k each member's
+        ``escalated(k)`` (members that cannot escalate are left out: they would answer as at
+        level 0)."""
+        if level <= 0:
+            return self.members
+        return [m.escalated(level) for m in self.members  # type: ignore[attr-defined]
+                if callable(getattr(m, "escalated", None))]
 
     def settings(self) -> Dict:
-        return {"members": [[m.name, m.settings()] for m in self.members],
-                "eliminate": self.eliminate}
+        settings = self.level_settings(0)
+        if self.levels != 1:
+            settings["levels"] = self.levels
+        return settings
+
+    def level_settings(self, level: int) -> Dict:
+        """The settings of ladder level ``level`` alone (level 0: those of the portfolio
+        without a ladder, so a level-0 cache key is the key of before the ladder)."""
+        settings: Dict = {"members": [[m.name, m.settings()] for m in self.members_at(level)],
+                          "eliminate": self.eliminate}
+        if level > 0:
+            settings["level"] = int(level)
+        return settings
 
     def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
                    epsilon: Optional[float] = None,
                    max_steps: Optional[int] = None) -> PlannerResult:
+        """Climbs the effort ladder (:func:`escalate`) with :meth:`solve_level`."""
+        return escalate(self.levels, lambda level: self.solve_level(
+            level, domain_text, problem_text, time_limit, epsilon, max_steps))
+
+    def solve_level(self, level: int, domain_text: str, problem_text: str, time_limit: float,
+                    epsilon: Optional[float] = None,
+                    max_steps: Optional[int] = None) -> PlannerResult:
+        """One level of the ladder: its members in turn, the first valid plan wins."""
         eps = DEFAULT_EPSILON if epsilon is None else float(epsilon)
         began = time.perf_counter()
         tried: List[str] = []
         clock = False
         status = PlanStatus.TIMEOUT
-        for member in self.members:
+        members = self.members_at(level)
+        settings = self.level_settings(level)
+        for member in members:
             left = time_limit - (time.perf_counter() - began)
             if left <= 0:
                 clock = True
@@ -120,8 +204,8 @@ class PortfolioPlanner:
             if result.solved and result.plan is not None:  # a SOLVED result has a plan
                 if max_steps is None or len(result.plan.steps) <= max_steps:
                     return replace(result, planner=self.name, time=time.perf_counter() - began,
-                                   settings=self.settings(), clock_limited=clock,
-                                   reason=f"found by {member.name}")
+                                   settings=settings, clock_limited=clock,
+                                   reason=f"found by {member.name}", effort_level=level)
                 tried.append(f"{member.name}: a plan of {len(result.plan.steps)} steps, more "
                              f"than max_steps={max_steps}")
                 continue
@@ -130,11 +214,11 @@ class PortfolioPlanner:
                 status = PlanStatus.UNSOLVABLE
                 break
             if result.status in (PlanStatus.CRASH, PlanStatus.UNSUPPORTED) and \
-                    status is PlanStatus.TIMEOUT and member is self.members[-1]:
+                    status is PlanStatus.TIMEOUT and member is members[-1]:
                 status = result.status
         return PlannerResult(status, None, self.name, time.perf_counter() - began,
-                             reason="; ".join(tried)[:1000], settings=self.settings(),
-                             clock_limited=clock)
+                             reason="; ".join(tried)[:1000], settings=settings,
+                             clock_limited=clock, effort_level=level)
 
 
 def _quality(plan: TimeTriggeredPlan):

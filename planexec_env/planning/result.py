@@ -11,8 +11,9 @@ from ..plans.time_triggered import PlanStep, TimeTriggeredPlan
 
 class PlanStatus(str, enum.Enum):
     SOLVED = "solved"
-    UNSOLVABLE = "unsolvable"        # proved, or the planner's search space was exhausted
-    TIMEOUT = "timeout"              # no plan within the time limit ("no plan found")
+    UNSOLVABLE = "unsolvable"        # proved, or a complete search space was exhausted
+    TIMEOUT = "timeout"              # no plan within an effort bound or the time limit ("no
+    #                                  plan found"): never a proof
     CRASH = "crash"                  # the planner died or reported an internal error
     UNSUPPORTED = "unsupported"      # the planner cannot read this task
 
@@ -39,6 +40,10 @@ class PlannerResult:
         cached: whether the result came from the plan cache.
         clock_limited: a wall-clock limit (the safety net) ended part of the call, so the
             answer may depend on the machine's speed and load; never cached.
+        effort_level: the level of the effort ladder that gave this answer (0: the cheap
+            first level; see :func:`~planexec_env.planning.portfolio.escalate`).
+        effort_limited: no plan, and the last level's effort bound was reached (a TIMEOUT
+            that no clock decided and that is not a proof).
     """
 
     status: PlanStatus
@@ -51,6 +56,8 @@ class PlannerResult:
     settings: dict = field(default_factory=dict)
     #: None: derived from the status (a TIMEOUT is the clock's, unless the adapter says not)
     clock_limited: Optional[bool] = None
+    effort_level: int = 0
+    effort_limited: bool = False
 
     def __post_init__(self):
         if self.clock_limited is None:
@@ -64,7 +71,8 @@ class PlannerResult:
         return {
             "status": self.status.value, "planner": self.planner, "time": self.time,
             "reason": self.reason, "stderr": self.stderr, "settings": self.settings,
-            "clock_limited": self.clock_limited,
+            "clock_limited": self.clock_limited, "effort_level": self.effort_level,
+            "effort_limited": self.effort_limited,
             "plan": None if self.plan is None else [
                 [s.start, s.action, list(s.args), s.duration] for s in self.plan.steps],
         }
@@ -77,7 +85,8 @@ class PlannerResult:
                                            for t, a, args, d in data["plan"]))
         return cls(PlanStatus(data["status"]), plan, data["planner"], data["time"],
                    data["reason"], data["stderr"], cached, data.get("settings", {}),
-                   bool(data.get("clock_limited", False)))
+                   bool(data.get("clock_limited", False)), int(data.get("effort_level", 0)),
+                   bool(data.get("effort_limited", False)))
 
 
 class Planner(Protocol):

@@ -64,6 +64,9 @@ class Metrics:
     #: calls that ended on a wall-clock safety net (planner calls, dispatcher decisions):
     #: the episode is then not guaranteed to reproduce on another machine or under load
     clock_limited: int = 0
+    #: the highest effort-ladder level a repair's planner call needed (0: the cheap first
+    #: level, or no planner call; see planning.portfolio.escalate)
+    repair_effort_level: int = 0
     # why each replan happened: the strongest trigger raised since the last dispatch
     # (action_failed, temporal_violation, precondition_false) or "no_trigger" (a dispatcher
     # that found no way to go on, e.g. RO with no valid order)
@@ -494,6 +497,8 @@ class Executor:
         self.metrics.repair_time += result.compute_time
         if result.planner_result is not None and result.planner_result.clock_limited:
             self.metrics.clock_limited += 1
+        self.metrics.repair_effort_level = max(self.metrics.repair_effort_level,
+                                               result.effort_level)
         if result.ok:
             origin = self.now if result.origin is None else max(result.origin, self.now)
             if origin > self.now:

@@ -15,6 +15,7 @@ from typing import List, Optional, Protocol, Sequence, Tuple, Union, cast
 import numpy as np
 
 from ..planning import PlanCache, PlannerResult, PlanStatus, TimeTriggeredPlan, make_planner
+from ..planning.portfolio import escalate
 from ..planning.result import checks_own_plans
 from ..planning.schedule import separate
 from ..planning.validate import check_texts, validate_texts
@@ -76,6 +77,19 @@ class RepairResult:
     def ok(self) -> bool:
         return self.plan is not None
 
+    @property
+    def effort_level(self) -> int:
+        """The level of the planner's effort ladder that gave the answer (0: the cheap first
+        level, or no planner call)."""
+        return 0 if self.planner_result is None else int(self.planner_result.effort_level)
+
+    @property
+    def planner_limited(self) -> bool:
+        """No plan because the planner stopped on a bound (its last effort level's, or the
+        wall-clock safety net), not on a proof."""
+        return (not self.ok and self.planner_result is not None
+                and self.planner_result.status is PlanStatus.TIMEOUT)
+
 
 class Repairer(Protocol):
     name: str
@@ -117,25 +131,50 @@ class PlannerRepairer:
                   max_steps: Optional[int] = None) -> Union[PlannerResult, RepairResult]:
         """The planner's (cached) answer for the texts: a solved PlannerResult as the planner
         wrote it, or a failed RepairResult saying why. ``max_steps``: a longer plan is a
-        failed repair (a planner that supports the bound tries its next fallback first)."""
-        key = hashlib.sha256("\0".join((task.content_hash, self.planner.name,
-                                        repr(sorted(self.planner.settings().items())),
-                                        repr(max_steps), domain_text, problem_text)
-                                       ).encode()).hexdigest()
-        result = self.cache.get(key)
-        if result is None:
-            extra = {"max_steps": max_steps} if max_steps is not None and getattr(
-                self.planner, "supports_max_steps", False) else {}
-            result = self.validated(self.planner.solve_pddl(
-                domain_text, problem_text, self.time_limit, self.epsilon, **extra),
-                domain_text, problem_text)
-            self.cache.put(key, result)
+        failed repair (a planner that supports the bound tries its next fallback first).
+
+        A planner with an effort ladder (``levels`` and ``solve_level``: the portfolio) is
+        climbed here, one cache entry per level, keyed by that level's settings
+        (:meth:`cache_key`): a level 0 answer and its key are those of before the ladder
+        (the cache keeps plans and proofs, not a level's "no plan found")."""
+        solve_level = getattr(self.planner, "solve_level", None)
+        levels = int(getattr(self.planner, "levels", 1)) if callable(solve_level) else 1
+        extra = {"max_steps": max_steps} if max_steps is not None and getattr(
+            self.planner, "supports_max_steps", False) else {}
+
+        def at(level: int) -> PlannerResult:
+            key = self.cache_key(task, domain_text, problem_text, max_steps, level)
+            result = self.cache.get(key)
+            if result is None:
+                if levels > 1 and callable(solve_level):
+                    answer = solve_level(level, domain_text, problem_text, self.time_limit,
+                                         self.epsilon, **extra)
+                else:
+                    answer = self.planner.solve_pddl(domain_text, problem_text,
+                                                     self.time_limit, self.epsilon, **extra)
+                result = self.validated(answer, domain_text, problem_text)
+                self.cache.put(key, result)
+            return result
+
+        result = escalate(levels, at)
         plan = cast(TimeTriggeredPlan, result.plan)  # read only when solved: then not None
         if result.solved and max_steps is not None and len(plan.steps) > max_steps:
             return RepairResult(None, f"the planner's plan has {len(plan.steps)} steps, "
                                       f"more than the {max_steps} the env's layout holds",
                                 result.time, result)
         return result if result.solved else self.failure(result)
+
+    def cache_key(self, task: Task, domain_text: str, problem_text: str,
+                  max_steps: Optional[int], level: int = 0) -> str:
+        """The plan cache key of one planner call: the task, the planner and the settings of
+        ladder level ``level`` (a planner without a ladder: its settings), ``max_steps`` and
+        the texts."""
+        level_settings = getattr(self.planner, "level_settings", None)
+        settings = level_settings(level) if callable(level_settings) else \
+            self.planner.settings()
+        return hashlib.sha256("\0".join((task.content_hash, self.planner.name,
+                                         repr(sorted(settings.items())), repr(max_steps),
+                                         domain_text, problem_text)).encode()).hexdigest()
 
     def validated(self, result: PlannerResult, domain_text: str,
                   problem_text: str) -> PlannerResult:
@@ -151,7 +190,11 @@ class PlannerRepairer:
 
     @staticmethod
     def failure(result: PlannerResult) -> RepairResult:
-        """The failed repair for an unsolved planner result, saying why."""
+        """The failed repair for an unsolved planner result, saying why: "no plan exists"
+        (a proof), "planner effort bound reached at level K" (the last level of the effort
+        ladder found no plan: not a proof), "planner timeout" (the wall-clock safety net)."""
+        if result.effort_limited:  # escalate()'s reason says "effort bound reached at ..."
+            return RepairResult(None, f"planner {result.reason}", result.time, result)
         reason = {PlanStatus.TIMEOUT: "planner timeout",
                   PlanStatus.UNSOLVABLE: "no plan exists"}.get(result.status,
                                                                  result.status.value)
