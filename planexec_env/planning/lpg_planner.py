@@ -157,6 +157,9 @@ class LPGPlanner:
                 return PlannerResult(PlanStatus.TIMEOUT, None, reason=(
                     f"no plan within {time_limit:g} s of CPU time (lpg)"), clock_limited=True,
                     **base)
+            for marker, verdict in _VERDICTS[:-1]:  # its analyses: before the plan file
+                if marker in text:
+                    return _gave_up(verdict, base)
             if written is not None and any(line.strip().lower() == "no solution"
                                            for line in written.splitlines()):
                 # LPG-ADAPT writes its verdict into the plan file
@@ -168,9 +171,8 @@ class LPGPlanner:
                     return PlannerResult(PlanStatus.CRASH, None, reason=str(e), stderr=tail,
                                          **base)
                 return PlannerResult(PlanStatus.SOLVED, plan, **base)
-            for marker, verdict in _VERDICTS:
-                if marker in text:
-                    return _gave_up(verdict, base)
+            if _VERDICTS[-1][0] in text:  # printed by every restart, so after the plan file
+                return _gave_up(_VERDICTS[-1][1], base)
             if run.returncode != 0:
                 return PlannerResult(PlanStatus.CRASH, None, reason=(
                     f"lpg exited with code {run.returncode}"), stderr=tail, **base)
@@ -190,8 +192,8 @@ class LPGPlanner:
                           self.restarts * 2 ** int(level), self.repeats, self.best_first)
 
 
-#: LPG-td's negative verdicts, in the order they are checked: its search gave up, or its
-#: planning-graph analyses of the problem's classical skeleton found the goals unreachable.
+#: LPG-td's negative verdicts, in the order they are checked: its planning-graph analyses of
+#: the problem's classical skeleton found the goals unreachable, or (last) its search gave up.
 #: None is a proof for PDDL2.1: LPG-td cannot plan required concurrency (an action that
 #: needs another's effect over all, ``tests/data/false_dead_end``), so its skeleton
 #: analyses and its best-first search may declare a solvable temporal problem unsolvable.
