@@ -189,7 +189,9 @@ _STATUS = {
     "SOLVED": PlanStatus.SOLVED,
     BOUNDS_EXHAUSTED: PlanStatus.TIMEOUT,  # "no plan found", as a timeout, but deterministic
     "UNSOLVABLE": PlanStatus.UNSOLVABLE,
-    "NO_PLAN_FOUND": PlanStatus.UNSOLVABLE,
+    # an incomplete search ended without a plan (up-kairos: UNSOLVABLE_INCOMPLETELY): not a
+    # proof, so no claim that no plan exists (a TIMEOUT no clock decided, as a bound)
+    "NO_PLAN_FOUND": PlanStatus.TIMEOUT,
     "TIMEOUT": PlanStatus.TIMEOUT,
     "CANCELLED": PlanStatus.TIMEOUT,
     "OUT_OF_MEMORY": PlanStatus.CRASH,
@@ -316,5 +318,7 @@ class KairosPlanner:
                   PlanStatus.UNSOLVABLE: "kairos: no plan exists"}.get(status, "")
         if data["status"] == BOUNDS_EXHAUSTED:
             reason = "no plan within the presets' expansion bounds"
+        elif data["status"] == "NO_PLAN_FOUND":
+            reason = "kairos: no plan found by an incomplete search (not a proof)"
         reason = f"{reason or 'kairos: ' + data['status'].lower()} ({data['reason']})"
         return PlannerResult(status, None, reason=reason, clock_limited=clock, **base)

@@ -7,9 +7,10 @@ is a function of the texts and the settings; the time limit is the safety net.
   the first valid plan wins. By default effort-bounded LPG-td, then Kairos' presets. Measured
   on 105 repair problems of a random policy on the paper suite (docs/benchmarks.md): LPG-td
   answers the 95 solvable ones in 50-230 ms with valid plans of 12.5 steps on average where
-  Kairos' plans have 16.6, and proves 7 of the 10 others unsolvable; Kairos needed up to 30 s
-  on the deadline tasks, where its searches plateau. Kairos' bounded ``goals`` preset comes
-  second (:func:`bounded_kairos`).
+  Kairos' plans have 16.6, and said 7 of the 10 others unsolvable (no longer taken as a
+  proof: LPG-td's verdicts are TIMEOUTs, :mod:`~planexec_env.planning.lpg_planner`); Kairos
+  needed up to 30 s on the deadline tasks, where its searches plateau. Kairos' bounded
+  ``goals`` preset comes second (:func:`bounded_kairos`).
 - :class:`BestPlanner` (``"best"``, the env's initial planner): the best of several LPG-td
   seeds, by makespan, then greedy action elimination and left-shifting
   (:mod:`planexec_env.planning.eliminate`). The initial plan is computed once per task and
