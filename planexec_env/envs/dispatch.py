@@ -158,18 +158,19 @@ class DispatchEnv(gym.Env):
 
     ## Episode End
     ``terminated`` when the goal holds and no action is executing (success), or at a dead end:
-    the repairer finds no plan (planner timeout, unsolvable, crash: the reason is in
-    ``info["failure_reason"]``; when nothing can be dispatched and nothing is ahead, REPAIR
-    is the only action offered), or the goal is lost: in a step in which a deadline (a TIL
-    deleting a fact) passed, or an executing action ended or failed after one had passed,
-    while the goal does not hold, :meth:`goal_lost` proves from the world's true state
-    (temporal relaxed reachability, optimistic about executing actions and exogenous events,
-    so sound) that no plan reaches the goal; ``failure_reason`` is then ``"goal lost: <goal
-    facts> can no longer be reached: the deadline at <t> passed (<the proof>)"`` and the
-    ``dead_end`` reward applies, whether or not the policy ever asks for a REPAIR. The check
-    costs about 10 ms as a deadline passes (the proof's strong tests) and 1 ms after an action
-    ends (the relaxed schedule alone) on the suite's three-robot tasks; it never runs on a
-    task without deadlines or before the first one. ``truncated`` after
+    the repairer finds no plan (planner effort bound reached at the ladder's last level,
+    planner timeout, unsolvable, crash: the reason is in ``info["failure_reason"]``, and
+    ``info["planner_limited"]`` is 1 unless a proof or a crash ended it; when nothing can be
+    dispatched and nothing is ahead, REPAIR is the only action offered), or the goal is lost:
+    in a step in which a deadline (a TIL deleting a fact) passed, or an executing action ended
+    or failed after one had passed, while the goal does not hold, :meth:`goal_lost` proves
+    from the world's true state (temporal relaxed reachability, optimistic about executing
+    actions and exogenous events, so sound) that no plan reaches the goal; ``failure_reason``
+    is then ``"goal lost: <goal facts> can no longer be reached: the deadline at <t> passed
+    (<the proof>)"`` and the ``dead_end`` reward applies, whether or not the policy ever asks
+    for a REPAIR. The check costs about 10 ms as a deadline passes (the proof's strong tests)
+    and 1 ms after an action ends (the relaxed schedule alone) on the suite's three-robot
+    tasks; it never runs on a task without deadlines or before the first one. ``truncated`` after
     ``max_steps`` steps or when the clock passes ``time_limit``.
 
     ## Info
@@ -181,7 +182,14 @@ class DispatchEnv(gym.Env):
     since the last dispatch: ``action_failed``, ``temporal_violation``, ``precondition_false``,
     ``no_trigger``), ``clock_limited`` (calls that ended on a wall-clock safety net: planner
     calls, dispatcher decisions; while it is 0 the episode is a function of the code, task,
-    model, seed and settings alone), ``clock``, ``task``. Every entry is deterministic, so seed
+    model, seed and settings alone), ``repair_effort_level`` (int: the highest level of the
+    repair planner's effort ladder a REPAIR of the episode needed, 0 for the cheap first level
+    or no planner call; a REPAIR whose bounded portfolio finds no plan and proves nothing is
+    retried with bounds 4 and 16 times larger before it fails, docs/planners.md),
+    ``planner_limited`` (int: 1 when the episode ended on a REPAIR whose planner stopped on a
+    bound, its last effort level's or the clock's, rather than on a proof that no plan exists;
+    ``failure_reason`` then says "planner effort bound reached at level K" or "planner
+    timeout"; else 0), ``clock``, ``task``. Every entry is deterministic, so seed
     tests may compare whole infos: wall-clock timings are not in ``info`` but in
     :meth:`timings`.
 
@@ -392,6 +400,7 @@ class DispatchEnv(gym.Env):
         self._goal_count = self._goals_achieved()
         self._failures_seen = 0
         self._failure_reason = ""
+        self._planner_limited = False
         self._terminated = False
         self._last_invalid = False
         self._mask_key = None
@@ -452,6 +461,7 @@ class DispatchEnv(gym.Env):
             self._owners_and_schemas()  # the plan graph may be new
             if not result.ok and not ex.done:
                 self._failure_reason = f"repair failed: {result.reason}"
+                self._planner_limited = result.planner_limited
                 self._terminated = True
             return -cfg.replan
         ex.dispatch(action)
@@ -589,7 +599,8 @@ class DispatchEnv(gym.Env):
                 "success": bool(ex.done), "gat": m.goal_time,
                 "failure_reason": m.failure_reason or self._failure_reason,
                 "replan_causes": dict(m.replan_causes), "clock_limited": m.clock_limited,
-                "clock": ex.now}
+                "repair_effort_level": m.repair_effort_level,
+                "planner_limited": int(self._planner_limited), "clock": ex.now}
         if self.symbolic_info:
             info["symbolic"] = SymbolicView(ex)
         return info

@@ -189,7 +189,9 @@ _STATUS = {
     "SOLVED": PlanStatus.SOLVED,
     BOUNDS_EXHAUSTED: PlanStatus.TIMEOUT,  # "no plan found", as a timeout, but deterministic
     "UNSOLVABLE": PlanStatus.UNSOLVABLE,
-    "NO_PLAN_FOUND": PlanStatus.UNSOLVABLE,
+    # an incomplete search ended without a plan (up-kairos: UNSOLVABLE_INCOMPLETELY): not a
+    # proof, so no claim that no plan exists (a TIMEOUT no clock decided, as a bound)
+    "NO_PLAN_FOUND": PlanStatus.TIMEOUT,
     "TIMEOUT": PlanStatus.TIMEOUT,
     "CANCELLED": PlanStatus.TIMEOUT,
     "OUT_OF_MEMORY": PlanStatus.CRASH,
@@ -265,6 +267,19 @@ class KairosPlanner:
             settings["goals_max_limits"] = self.goals_max_limits
         return settings
 
+    def escalated(self, level: int) -> "KairosPlanner":
+        """This planner at level ``level`` of an effort ladder
+        (:func:`~planexec_env.planning.portfolio.escalate`): every preset's expansion bound,
+        and the ``goals`` preset's phase factor and per-goal limits when they are set,
+        ``4 ** level`` times larger (level 0: itself). Still bounded by effort alone."""
+        if level <= 0:
+            return self
+        factor = 4 ** int(level)
+        return KairosPlanner(tuple((name, limit * factor) for name, limit in self.search),
+                             self.anytime, self.engine, self.seed, self.threads,
+                             goals_max_factor=self.goals_max_factor * factor,
+                             goals_max_limits=self.goals_max_limits * factor)
+
     def solve_pddl(self, domain_text: str, problem_text: str, time_limit: float,
                    epsilon: Optional[float] = None,
                    max_steps: Optional[int] = None) -> PlannerResult:
@@ -303,5 +318,7 @@ class KairosPlanner:
                   PlanStatus.UNSOLVABLE: "kairos: no plan exists"}.get(status, "")
         if data["status"] == BOUNDS_EXHAUSTED:
             reason = "no plan within the presets' expansion bounds"
+        elif data["status"] == "NO_PLAN_FOUND":
+            reason = "kairos: no plan found by an incomplete search (not a proof)"
         reason = f"{reason or 'kairos: ' + data['status'].lower()} ({data['reason']})"
         return PlannerResult(status, None, reason=reason, clock_limited=clock, **base)
