@@ -116,8 +116,9 @@ def run_case(case: FaultCase, method: str, planner: str = "kairos",
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     repairer = SituatedReplanRepairer(planner, time_limit, wait_for_executing=method == "B")
     env = DispatchEnv([(case.name, str(DOMAIN_FILE), case.problem_file)], stochastic=None,
-                      planner=planner, plan_time_limit=time_limit, repairer=repairer,
-                      dynamic=FAULT_PREDICATES, max_nodes=2000, max_steps=20000)
+                      planner=planner, initial_planner=planner, plan_time_limit=time_limit,
+                      repairer=repairer, dynamic=FAULT_PREDICATES, max_nodes=2000,
+                      max_steps=20000)
     policy = PlanOrderPolicy(env)
     obs, info = env.reset(seed=0)
     ex = env.executor
