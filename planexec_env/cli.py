@@ -148,7 +148,8 @@ def _situated(args) -> int:
 
     return situated_command(out=args.out, tables=args.tables, robots=args.robots,
                             instances=args.instances, problems=args.problems, seed=args.seed,
-                            planner=args.planner, time_limit=args.time_limit)
+                            planner=args.planner, time_limit=args.time_limit,
+                            deadline_factor=args.deadline_factor)
 
 
 def _macro_repair(args) -> int:
@@ -252,6 +253,10 @@ def build_parser() -> argparse.ArgumentParser:
     si.add_argument("--planner", choices=["kairos", "lpg"], default="kairos")
     si.add_argument("--time-limit", type=_positive_float, default=30.0, metavar="S",
                     help="seconds per planner call (Table 3 uses LPG-td, see README)")
+    si.add_argument("--deadline-factor", type=_positive_float, default=None, metavar="F",
+                    help="Tables 1/2 with binding deadlines: every delivery due at F (>= 1) x "
+                         "the instance's best known makespan, first plans from the 'best' "
+                         "planner (default: the deadlines at 1.5 x the first plan's makespan)")
     si.add_argument("--out", default="results/situated")
     si.set_defaults(run=_situated)
 

@@ -6,17 +6,22 @@ from __future__ import annotations
 import json
 from dataclasses import asdict
 from pathlib import Path
-from typing import Iterable, List, Sequence
+from typing import Any, Callable, Iterable, List, Optional, Sequence
 
 
 def sweep(run, cases: Iterable, out: Path, methods: Sequence[str], progress=None,
-          **kwargs) -> List[dict]:
+          matches: Optional[Callable[[dict, Any], bool]] = None, **kwargs) -> List[dict]:
     """Runs ``run(case, method, **kwargs)`` for every (case, method) not yet in ``out`` (JSON
     lines, one row appended as each run ends); returns all rows. A ValueError (e.g. a plan
-    too large for the env) becomes a failed row, not a crash."""
+    too large for the env) becomes a failed row, not a crash. ``matches(row, case)``: whether
+    a row with the case's name is really that case's (default: yes); rows that fail it are
+    run again, and the newer row comes later in the file."""
     out.parent.mkdir(parents=True, exist_ok=True)
     rows = read_rows(out)
-    done = {(r["name"], r["method"]) for r in rows}
+    cases = list(cases)
+    by_name = {c.name: c for c in cases}
+    done = {(r["name"], r["method"]) for r in rows
+            if matches is None or r["name"] not in by_name or matches(r, by_name[r["name"]])}
     todo = [(c, m) for c in cases for m in methods if (c.name, m) not in done]
     for case, method in (progress(todo) if progress else todo):
         try:

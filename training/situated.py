@@ -48,7 +48,12 @@ FAULT_PREDICATES = ("machine_broken",)
 
 @dataclass(frozen=True)
 class FaultCase:
-    """One replanning case: the task file, the failure and the repair time of the machine."""
+    """One replanning case: the task file, the failure and the repair time of the machine.
+
+    ``makespan`` is that of the first plan (``first_planner``'s), the one executed and the one
+    the failure time is drawn over; ``best_makespan`` the best known makespan of the
+    deadline-free task (the shorter of the ``best`` planner's and ``planner``'s plans) and
+    ``deadline`` the delivery deadline (None: no deadlines)."""
 
     name: str
     robots: int
@@ -58,50 +63,94 @@ class FaultCase:
     fail_time: float
     machine: str
     fix_time: float
+    first_planner: str = "kairos"
+    best_makespan: Optional[float] = None
+    deadline: Optional[float] = None
+    deadline_factor: Optional[float] = None
+
+
+#: the planner of the best known makespan (planexec_env.planning.BestPlanner: the best of eight
+#: effort-bounded LPG-td seeds, then action elimination and left-shifting)
+BEST_PLANNER = "best"
+
+
+def _deadline(factor: float, makespan: float) -> float:
+    """``factor * makespan`` rounded up to the millisecond (the suite's rule)."""
+    return math.ceil(factor * makespan * 1000) / 1000
 
 
 def fault_cases(folder: Path, robots: Sequence[int] = (2, 3, 4), instances: int = 8,
                 seed: int = 0, planner: str = "kairos", time_limit: float = 30.0,
-                machines: int = 3, locations: int = 5, orders: int = 3) -> List[FaultCase]:
+                machines: int = 3, locations: int = 5, orders: int = 3,
+                deadline_factor: Optional[float] = None) -> List[FaultCase]:
     """The cases of Tables 1 and 2, the same for the same arguments (files in ``folder``).
 
     Instance ``k`` is the same layout for every fleet size (``generate(seed + k, ...)``), as the
     paper runs each RCLL instance with 1, 2 and 3 robots. Instances whose first plan is not
     found within ``time_limit`` are left out (the paper keeps the 23 solved for all sizes).
+
+    ``deadline_factor=None``: the first plans are ``planner``'s, and the deadlines of Table 2
+    are ``DEADLINE_FACTOR`` times the first plan's makespan. A factor ``F`` gives the variant
+    whose deadlines bind: every delivery is due at ``F`` times the best known makespan of the
+    deadline-free task, the first plans (of both tables) are the ``best`` planner's, and each
+    instance's failure is drawn from the same random numbers with and without deadlines (a
+    paired comparison: where the two first plans are equal, so are the failures).
     """
+    if deadline_factor is not None and not (math.isfinite(deadline_factor)
+                                            and deadline_factor >= 1.0):
+        raise ValueError(f"deadline_factor must be a finite number >= 1, got "
+                         f"{deadline_factor!r}")
     folder.mkdir(parents=True, exist_ok=True)
+    first_planner = planner if deadline_factor is None else BEST_PLANNER
     cases: List[FaultCase] = []
     for k in range(instances):
-        group = []
+        group: Optional[List[FaultCase]] = []
         for r in robots:
             problem = generate(seed + k, robots=r, machines=machines, locations=locations,
                                orders=orders, name=f"fault_{k:02d}_r{r}")
             path = folder / f"{problem.name}.pddl"
             path.write_text(problem.to_pddl())
-            result = plan_task(load_task(DOMAIN_FILE, path, dynamic=FAULT_PREDICATES),
-                               planner=planner, time_limit=time_limit)
+            free_task = load_task(DOMAIN_FILE, path, dynamic=FAULT_PREDICATES)
+            result = plan_task(free_task, planner=planner, time_limit=time_limit)
             if not result.solved:
                 group = None
                 break
-            deadline = math.ceil(DEADLINE_FACTOR * result.plan.makespan * 1000) / 1000
+            best = plan_task(free_task, planner=BEST_PLANNER, time_limit=time_limit)
+            best_makespan = min([result.plan.makespan]
+                                + ([best.plan.makespan] if best.solved else []))
+            if deadline_factor is None:
+                deadline = _deadline(DEADLINE_FACTOR, result.plan.makespan)
+                suffix = ""
+            else:
+                deadline = _deadline(deadline_factor, best_makespan)
+                suffix = f"_x{round(deadline_factor * 100)}"
+                result = best
+                if not result.solved:
+                    group = None
+                    break
             timed = problem.with_deadlines({w: deadline for w in problem.destinations},
-                                           name=f"fault_{k:02d}_r{r}_deadline")
+                                           name=f"fault_{k:02d}_r{r}_deadline{suffix}")
             timed_path = folder / f"{timed.name}.pddl"
             timed_path.write_text(timed.to_pddl())
             for deadlines, file in ((False, path), (True, timed_path)):
                 if deadlines:
                     result = plan_task(load_task(DOMAIN_FILE, file, dynamic=FAULT_PREDICATES),
-                                       planner=planner, time_limit=time_limit)
+                                       planner=first_planner, time_limit=time_limit)
                     if not result.solved:
                         group = None
                         break
                 makespan = result.plan.makespan
-                rng = np.random.default_rng([seed, k, r, deadlines])
+                draw = [seed, k, r, deadlines] if deadline_factor is None else [seed, k, r, 2]
+                rng = np.random.default_rng(draw)
                 fail = float(rng.uniform(0.0, makespan))
                 machine = str(rng.choice(problem.machines))
                 fix = fail + float(rng.uniform(0.1, 0.3)) * makespan
-                group.append(FaultCase(file.stem, r, deadlines, str(file), makespan,
-                                       round(fail, 3), machine, round(fix, 3)))
+                name = file.stem if deadlines or deadline_factor is None \
+                    else f"{file.stem}_best"
+                group.append(FaultCase(
+                    name, r, deadlines, str(file), makespan, round(fail, 3), machine,
+                    round(fix, 3), first_planner, round(best_makespan, 3),
+                    deadline if deadlines else None, deadline_factor if deadlines else None))
             if group is None:
                 break
         if group:
@@ -111,14 +160,19 @@ def fault_cases(folder: Path, robots: Sequence[int] = (2, 3, 4), instances: int 
 
 def run_case(case: FaultCase, method: str, planner: str = "kairos",
              time_limit: float = 30.0) -> Dict[str, object]:
-    """Executes ``case`` with replanning method ``R`` or ``B``; one result row."""
+    """Executes ``case`` with replanning method ``R`` or ``B``; one result row.
+
+    ``solved``: the goal was reached, whenever (paper 001 counts solved problems). A run whose
+    first plan reaches the goal before the failure time never fails (``before_failure``): it
+    counts as solved, with no GAT from the failure (``gat`` None; R and B are the same run), so
+    the tables leave it out of the average GAT."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     repairer = SituatedReplanRepairer(planner, time_limit, wait_for_executing=method == "B")
     env = DispatchEnv([(case.name, str(DOMAIN_FILE), case.problem_file)], stochastic=None,
-                      planner=planner, initial_planner=planner, plan_time_limit=time_limit,
-                      repairer=repairer, dynamic=FAULT_PREDICATES, max_nodes=2000,
-                      max_steps=20000)
+                      planner=planner, initial_planner=case.first_planner,
+                      plan_time_limit=time_limit, repairer=repairer, dynamic=FAULT_PREDICATES,
+                      max_nodes=2000, max_steps=20000)
     policy = PlanOrderPolicy(env)
     obs, info = env.reset(seed=0)
     ex = env.executor
@@ -138,52 +192,82 @@ def run_case(case: FaultCase, method: str, planner: str = "kairos",
         obs, _, terminated, truncated, info = env.step(action)
         if terminated or truncated:
             break
-    solved = bool(info["success"]) and injected
+    solved = bool(info["success"])
     return {**asdict(case), "method": method, "solved": solved,
-            "gat": round(info["gat"] - case.fail_time, 3) if solved else None,
+            "before_failure": solved and not injected,
+            "goal_time": round(info["gat"], 3) if solved else None,
+            "gat": round(info["gat"] - case.fail_time, 3) if solved and injected else None,
             "replans": info["replans"],
             "planner_time": round(env.unwrapped.timings()["repair_time"], 3),
-            "failure_reason": "" if solved else (info["failure_reason"] or
-                                                 "goal reached before the failure"),
+            "clock_limited": int(info.get("clock_limited", 0)),
+            "failure_reason": "" if solved else info["failure_reason"],
             "wall_time": round(time.perf_counter() - t0, 3)}
 
 
 def run_sweep(cases: Iterable[FaultCase], out: Path, methods: Sequence[str] = METHODS,
               planner: str = "kairos", time_limit: float = 30.0, progress=None) -> List[dict]:
-    """Tables 1/2: every (case, method) not yet in ``out``; returns all rows."""
-    return sweep(run_case, cases, out, methods, progress, planner=planner,
+    """Tables 1/2: every (case, method) not yet in ``out``; returns the rows of ``cases``
+    (a row whose case fields differ from the case's, e.g. from an older version, is run
+    again)."""
+    cases = list(cases)
+    rows = sweep(run_case, cases, out, methods, progress, matches=_same_case, planner=planner,
                  time_limit=time_limit)
+    wanted = {c.name: c for c in cases}
+    latest = {(r["name"], r["method"]): r for r in rows
+              if r["name"] in wanted and _same_case(r, wanted[r["name"]])}
+    return list(latest.values())
+
+
+def _same_case(row: dict, case: FaultCase) -> bool:
+    return all(row.get(k) == v for k, v in asdict(case).items())
 
 
 def gat_table(rows: List[dict], deadlines: bool, robots: Sequence[int] = (2, 3, 4)) -> str:
     """Markdown in the layout of paper 001's Tables 1/2: GAT from the failure per instance
-    for R and B per fleet size, solved counts, and the average GAT over the instances both
-    solve (blank: not solved)."""
+    for R and B per fleet size (blank: not solved; ``before``: solved, the goal reached before
+    the failure time), solved counts, and the average GAT over the instances both solve after
+    the failure."""
     rows = [r for r in rows if r["deadlines"] == deadlines]
     by = {(r["name"].split("_r")[0], r["robots"], r["method"]): r for r in rows}
     instances = sorted({key[0] for key in by})
     header = "| # | " + " | ".join(f"{n} robots {m}" for n in robots for m in METHODS) + " |"
     lines = [header, "|" + "---|" * (1 + len(robots) * len(METHODS))]
 
-    def cell(inst, n, m) -> Optional[float]:
+    def row(inst, n, m) -> Optional[dict]:
         r = by.get((inst, n, m))
-        return r["gat"] if r and r["solved"] else None
+        return r if r and r["solved"] else None
+
+    def cell(inst, n, m) -> Optional[float]:
+        r = row(inst, n, m)
+        return r["gat"] if r else None
 
     for inst in instances:
         cells = []
         for n in robots:
             for m in METHODS:
-                g = cell(inst, n, m)
-                cells.append("" if g is None else f"{g:.1f}")
+                r, g = row(inst, n, m), cell(inst, n, m)
+                cells.append("" if r is None else "before" if g is None else f"{g:.1f}")
         lines.append(f"| {inst.split('_')[1]} | " + " | ".join(cells) + " |")
     solved, avg = [], []
     for n in robots:
         both = [i for i in instances if all(cell(i, n, m) is not None for m in METHODS)]
         for m in METHODS:
-            solved.append(str(sum(cell(i, n, m) is not None for i in instances)))
+            solved.append(str(sum(row(i, n, m) is not None for i in instances)))
             avg.append(f"{np.mean([cell(i, n, m) for i in both]):.1f}" if both else "-")
     lines.append("| SOLVED | " + " | ".join(solved) + " |")
     lines.append("| Avg. GAT | " + " | ".join(avg) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def makespan_table(cases: Sequence[FaultCase]) -> str:
+    """Markdown: per case, the first plan's makespan, the best known makespan, the deadline
+    and the failure (time, machine, fix time)."""
+    lines = ["| case | first plan | best known | deadline | failure at | machine | fixed at |",
+             "|---|---|---|---|---|---|---|"]
+    for c in cases:
+        lines.append(f"| {c.name} | {c.makespan:.3f} | {c.best_makespan:.3f} | "
+                     f"{'-' if c.deadline is None else f'{c.deadline:.3f}'} | "
+                     f"{c.fail_time:.3f} | {c.machine} | {c.fix_time:.3f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -339,23 +423,33 @@ def bailout_table(rows: List[dict], methods: Sequence[str] = BAILOUT_METHODS,
 def situated_command(*, out: Union[str, Path] = "results/situated",
                      tables: Sequence[str] = ("1", "2", "3"), robots: Sequence[int] = (2, 3, 4),
                      instances: int = 10, problems: int = 14, seed: int = 0,
-                     planner: str = "kairos", time_limit: float = 30.0) -> int:
+                     planner: str = "kairos", time_limit: float = 30.0,
+                     deadline_factor: Optional[float] = None) -> int:
     """``planexec situated``: the sweeps of paper 001's ``tables`` (resuming the runs already
-    in ``out``), written to ``out/tables_1_2.md`` and ``out/table_3.md`` and printed."""
+    in ``out``), written to ``out/tables_1_2.md`` and ``out/table_3.md`` and printed.
+    ``deadline_factor``: Tables 1/2 in the variant whose deadlines bind (see
+    :func:`fault_cases`), written to ``out/tables_1_2_x<100 F>.md``."""
     out = Path(out)
     text = ""
     if "1" in tables or "2" in tables:
         cases = fault_cases(out / "tasks", robots=robots, instances=instances, seed=seed,
-                            planner=planner, time_limit=time_limit)
+                            planner=planner, time_limit=time_limit,
+                            deadline_factor=deadline_factor)
         rows = run_sweep(cases, out / "fault_runs.jsonl", planner=planner,
                          time_limit=time_limit,
                          progress=lambda todo: tqdm(todo, desc="failure cases"))
+        rule = (f"deadlines at {DEADLINE_FACTOR:g} x the first plan's makespan, first plans "
+                f"and replans: {planner}" if deadline_factor is None else
+                f"deadlines at {deadline_factor:g} x the best known makespan, first plans: "
+                f"{BEST_PLANNER}, replans: {planner}")
         for number, deadlines in ((1, False), (2, True)):
             title = (f"Table {number}: GAT from the failure, "
-                     f"{'with' if deadlines else 'no'} deadlines")
+                     f"{'with' if deadlines else 'no'} deadlines ({rule})")
             text += f"### {title}\n\n" + gat_table(rows, deadlines, robots)
             text += "\n"
-        (out / "tables_1_2.md").write_text(text)
+        text += makespan_table(cases) + "\n"
+        suffix = "" if deadline_factor is None else f"_x{round(deadline_factor * 100)}"
+        (out / f"tables_1_2{suffix}.md").write_text(text)
     if "3" in tables:
         cases = battery_cases(out / "office", count=problems, seed=seed, time_limit=time_limit)
         rows = run_battery_sweep(cases, out / "battery_runs.jsonl", time_limit=time_limit,
