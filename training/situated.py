@@ -14,7 +14,10 @@ and the average GAT over the cases both solve.
 
 Departures, forced by our domain: loading needs two robots at a machine, so the fleets are
 2, 3 and 4 robots (the paper's 1, 2, 3); deadlines are ``DEADLINE_FACTOR`` times the first
-plan's makespan, one per delivery (the suite's rule).
+plan's makespan, one per delivery (the suite's rule; they never bind, the first Kairos plans
+being long), or, with ``deadline_factor``, that factor times the best known makespan (they
+bind). A run that reaches the goal before the failure time is solved, with no GAT from the
+failure.
 
 Rows go to a JSON-lines file as each run ends; a rerun skips the runs already there (a killed
 sweep resumes where it stopped).
@@ -438,13 +441,13 @@ def situated_command(*, out: Union[str, Path] = "results/situated",
         rows = run_sweep(cases, out / "fault_runs.jsonl", planner=planner,
                          time_limit=time_limit,
                          progress=lambda todo: tqdm(todo, desc="failure cases"))
-        rule = (f"deadlines at {DEADLINE_FACTOR:g} x the first plan's makespan, first plans "
-                f"and replans: {planner}" if deadline_factor is None else
-                f"deadlines at {deadline_factor:g} x the best known makespan, first plans: "
-                f"{BEST_PLANNER}, replans: {planner}")
+        plans = (f"first plans and replans: {planner}" if deadline_factor is None else
+                 f"first plans: {BEST_PLANNER}, replans: {planner}")
+        rule = (f"at {DEADLINE_FACTOR:g} x the first plan's makespan" if deadline_factor is None
+                else f"at {deadline_factor:g} x the best known makespan")
         for number, deadlines in ((1, False), (2, True)):
             title = (f"Table {number}: GAT from the failure, "
-                     f"{'with' if deadlines else 'no'} deadlines ({rule})")
+                     f"{f'deadlines {rule}' if deadlines else 'no deadlines'} ({plans})")
             text += f"### {title}\n\n" + gat_table(rows, deadlines, robots)
             text += "\n"
         text += makespan_table(cases) + "\n"
