@@ -93,7 +93,7 @@ class EvalConfig:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def _stochastic_path(self) -> Optional[Path]:
-        path = resolve_stochastic(self.stochastic)
+        path = resolve_stochastic(self.stochastic, self.suite)
         return Path(path) if path else None
 
     def entries(self):
@@ -130,6 +130,9 @@ def suite_sha(entries) -> str:
     return digest.hexdigest()[:16]
 
 
+SOURCES = (".py", ".pddl", ".plan", ".toml", ".json", ".zip")  # what code_sha digests
+
+
 def code_sha() -> str:
     """A digest of the packages' sources and data (code, domains, stochastic models, suite,
     shipped weights): results of other code never mix into a table."""
@@ -137,7 +140,7 @@ def code_sha() -> str:
     digest = hashlib.sha256()
     for package in ("planexec_env", "baselines", "policies", "training"):
         for path in sorted((root / package).rglob("*")):
-            if path.suffix in (".py", ".pddl", ".toml", ".json", ".zip") and path.is_file():
+            if path.suffix in SOURCES and path.is_file():
                 digest.update(str(path.relative_to(root)).encode())
                 digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
@@ -319,6 +322,8 @@ class EpisodeRunner:
                 "failure_reason": info["failure_reason"] or ("" if info["success"] else
                                                              "truncated" if truncated else ""),
                 "clock_limited": int(info["clock_limited"]),
+                "planner_limited": int(info.get("planner_limited", 0)),
+                "repair_effort_level": int(info.get("repair_effort_level", 0)),
                 "planner_time": float(episode.planner_seconds),
                 "policy_time": episode.policy_seconds,
                 "wall_time": time.perf_counter() - began, "versions": self._versions,
@@ -422,7 +427,7 @@ def check_config(config: EvalConfig) -> None:
         _check_planner(config.initial_planner)
     entries = config.entries()  # an unknown suite or task raises
     for domain in sorted({e.domain_file for e in entries}):
-        check_stochastic(config.stochastic, domain)
+        check_stochastic(resolve_stochastic(config.stochastic, config.suite), domain)
 
 
 def check_workers(workers: int, backend: str) -> None:
@@ -531,9 +536,10 @@ def _progress(total: int, enabled: bool):
 # --- planexec eval --------------------------------------------------------------------------
 
 def eval_command(*, out: Union[str, Path] = "results/paper", suite: str = "paper",
-                 split: Optional[str] = None, policies: Sequence[str] = ("ro", "rp"), runs: int = 3, seed: int = 0,
+                 split: Optional[str] = None, policies: Sequence[str] = ("ro", "rp"),
+                 runs: int = 3, seed: int = 0,
                  tasks: Optional[Sequence[str]] = None, planner: str = "portfolio",
-                 initial_planner: str = "reference"  # a shipped suite's reference plans, else "best", time_limit: float = 30.0,
+                 initial_planner: str = REFERENCE, time_limit: float = 30.0,
                  stochastic: str = "default", ro_max_seconds: Optional[float] = None,
                  workers: int = 1, backend: str = "local", address: Optional[str] = None,
                  progress: bool = True) -> int:
@@ -568,5 +574,9 @@ def eval_command(*, out: Union[str, Path] = "results/paper", suite: str = "paper
     limited = sum(1 for r in rows if r.get("clock_limited"))
     print(f"clock-limited episodes: {limited} of {len(rows)} (a planner call or a decision met "
           f"its wall-clock safety net: not guaranteed to reproduce)")
+    failed = [r for r in rows if not r["success"]]
+    planner = sum(1 for r in failed if r.get("planner_limited"))
+    print(f"failed episodes from a planner limit: {planner} of {len(failed)} (the repair "
+          f"planner's last effort bound, not a proof that the goal is lost)")
     print(f"tables: {out / 'table4a.md'}, {out / 'table4a.csv'}, {out / 'table4a.png'}")
     return 1 if summary.errors else 0

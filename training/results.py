@@ -28,6 +28,8 @@ COLUMNS: Tuple[Tuple[str, str], ...] = (
     ("steps", "INTEGER NOT NULL"),
     ("failure_reason", "TEXT"),
     ("clock_limited", "INTEGER"),  # calls that ended on a wall-clock safety net (0: reproducible)
+    ("planner_limited", "INTEGER"),  # 1: ended on a repair whose planner's last effort bound hit
+    ("repair_effort_level", "INTEGER"),  # the highest rung of the repair planner's ladder used
     ("planner_time", "REAL"),     # the repairer's compute time over the episode, seconds
     ("policy_time", "REAL"),      # the policy's decision time over the episode, seconds
     ("wall_time", "REAL"),

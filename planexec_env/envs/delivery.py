@@ -20,7 +20,7 @@ def delivery_kwargs(suite: Optional[str] = "paper",
                     generator: Optional[dict] = None, stochastic="default",
                     split: Optional[str] = None, **kwargs) -> dict:
     """DispatchEnv arguments for the Robot Delivery domain (see :class:`DeliveryEnv`)."""
-    stochastic = resolve_stochastic(stochastic)
+    stochastic = resolve_stochastic(stochastic, suite)
     tasks = None
     gen = None
     plans: dict = {}
@@ -59,11 +59,13 @@ class DeliveryEnv(DispatchEnv):
     suite: a shipped suite (``"paper"``, 39 tasks; ``"hard"``, the hard tier) or a folder of
     problem files; split: the hard tier's ``"test"`` (default) or ``"train"`` split; the
     shipped suites' episodes start from their reference plans (the best plans known) while
-    ``initial_planner`` is ``"reference"`` (the default; a planner's name plans them instead); task: one task of the suite by name,
-    or a list of names (only those are compiled and planned); generator: a dict of
-    ``generate()``'s parameters instead of the suite (``{"machines": 3, "locations": 5,
-    ...}``: each reset makes a new problem); stochastic: ``"default"`` (the domain's
-    ``stochastic.toml``), a path, a StochasticModel, or None (deterministic); everything
+    ``initial_planner`` is ``"reference"`` (the default; a planner's name plans them
+    instead); task: one task of the suite by name, or a list of names (only those are
+    compiled and planned); generator: a dict of ``generate()``'s parameters instead of the
+    suite (``{"machines": 3, "locations": 5, ...}``: each reset makes a new problem);
+    stochastic: ``"default"`` (the suite's world: the hard tier's ``stochastic_hard.toml``,
+    else the domain's ``stochastic.toml``), a path, a StochasticModel, or None
+    (deterministic); everything
     else: :class:`DispatchEnv`'s keyword arguments.
     """
 

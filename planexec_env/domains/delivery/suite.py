@@ -119,7 +119,8 @@ def folder_suite(folder) -> List[SuiteEntry]:
     """Every problem file of ``folder`` (``*.pddl`` but ``domain.pddl``, sorted by name) in
     ``folder/domain.pddl``, or in the Robot Delivery domain when the folder has none. A
     problem with a TIL that deletes a fact counts as one with deadlines; its number of goal
-    facts is its ``orders``."""
+    facts is its ``orders``. ``folder/plans/NAME.plan``, where it exists, is the task's
+    reference plan (the shipped suites' layout), checked when first used."""
     path = Path(folder)
     domain = path / "domain.pddl"
     files = sorted(p for p in path.glob("*.pddl") if p.name != "domain.pddl")
@@ -130,9 +131,11 @@ def folder_suite(folder) -> List[SuiteEntry]:
         text = problem.read_text()
         if not _GOAL.search(text):
             raise ValueError(f"{problem}: not a PDDL problem file (no :goal)")
+        plan = path / "plans" / f"{problem.stem}.plan"
         entries.append(SuiteEntry(problem.stem, str(problem), bool(_TIL_DELETE.search(text)),
                                   {"orders": _goal_count(text)},
-                                  domain_file=str(domain if domain.exists() else DOMAIN_FILE)))
+                                  domain_file=str(domain if domain.exists() else DOMAIN_FILE),
+                                  plan_file=str(plan) if plan.exists() else None))
     names = [e.name for e in entries]
     if len(set(names)) != len(names):
         raise ValueError(f"suite folder {path}: two problem files share a name")
