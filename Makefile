@@ -24,13 +24,14 @@ lock:
 RUNS    ?= 10
 WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
 
-# The main job: paper 000's Table 4a on the 39-task suite, RO and RP, $(RUNS) runs per task
-# (the paper's count), beside our shipped learned dispatcher (policies/pretrained/graph, not
-# in the paper). Results go to results/paper/results.sqlite as episodes end; a killed run
+# The main job: paper 000's Table 4a on the 39-task suite, RO and RP (a fresh plan on every
+# trigger, as the paper's), $(RUNS) runs per task (the paper's count), beside rp_reuse (RP
+# reusing the rest of its plan first) and our shipped learned dispatcher
+# (policies/pretrained/graph); neither is in the paper. Results go to results/paper/results.sqlite as episodes end; a killed run
 # resumes where it stopped.
 run: $(STAMP)
 	$(VENV)/bin/planexec plan $(DOMAIN) $(EXAMPLE)
-	$(VENV)/bin/planexec eval --suite paper --policies ro,rp,learned --runs $(RUNS) \
+	$(VENV)/bin/planexec eval --suite paper --policies ro,rp,rp_reuse,learned --runs $(RUNS) \
 		--workers $(WORKERS) --out results/paper
 
 # pytest-xdist: one worker per core (2 on the CI machine); a test file stays on one worker,

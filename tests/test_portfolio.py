@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from planexec_env.planning.reference import shipped_plan
+
 from planexec_env.domains.delivery import DOMAIN_FILE
 from planexec_env.domains.delivery.suite import load_suite
 from planexec_env.planning import (BestPlanner, LPGPlanner, PlanCache, PlanStatus,
@@ -161,12 +163,13 @@ DEADLINE_TASKS = [e for e in load_suite() if e.deadline]
 
 
 @pytest.mark.parametrize("entry", DEADLINE_TASKS, ids=lambda e: e.name)
-def test_initial_plans_meet_deadlines_with_margin(entry):
-    """Issue #19's target: the initial plan's makespan is at most 0.8 of the deadline."""
+def test_initial_plans_are_the_best_known_and_meet_the_deadlines(entry):
+    """Issue #30's target: the env's initial plan (the shipped reference plan) is within 1.1x
+    of the best known makespan, and the deadline 1.4-1.6x of it."""
     task = entry.task()
-    result = plan_task(task, "best", 30)
-    assert result.solved and not result.clock_limited
-    assert result.plan.makespan <= 0.8 * entry.deadline, (result.plan.makespan, entry.deadline)
+    result = shipped_plan(task, entry.plan_file)
+    assert result.plan.makespan <= 1.1 * entry.best_makespan
+    assert 1.4 <= entry.deadline / entry.best_makespan <= 1.6
     assert check_texts(task.domain_pddl, task.problem_pddl, result.plan)
 
 
@@ -174,7 +177,7 @@ def test_initial_plans_meet_deadlines_with_margin(entry):
 def test_initial_plans_keep_no_removable_action_under_up(name):
     entry = next(e for e in load_suite() if e.name == name)
     task = entry.task()
-    plan = plan_task(task, "best", 30).plan
+    plan = shipped_plan(task, entry.plan_file).plan
     assert validate_texts(task.domain_pddl, task.problem_pddl, plan)
     for k in range(len(plan.steps)):
         assert not validate_texts(task.domain_pddl, task.problem_pddl, without(plan, (k,))), k

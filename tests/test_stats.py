@@ -284,3 +284,27 @@ def test_cli_leaderboard_writes_the_page_and_names_bad_arguments(tmp_path, capsy
     missing = tmp_path / "missing.sqlite"
     assert main(["leaderboard", f"hard={missing}", "--out", str(out)]) == 2
     assert f"planexec: error: {missing}: no such results file" in capsys.readouterr().err
+
+
+def test_the_papers_claims_are_checked_against_the_numbers():
+    from training.tables import build_cells, claims
+
+    def row(task, policy, run, success, replans, actions, deadlines=0, orders=2):
+        return {"task": task, "policy": policy, "run": run, "success": success,
+                "replans": replans, "actions_executed": actions, "gat": 50.0 + replans,
+                "orders": orders, "deadlines": deadlines, "replan_causes": "{}"}
+
+    rows = []
+    for run in range(10):
+        # df2: RO replans less and executes fewer actions; dl: RP covers 10/10, RO 2/10
+        rows.append(row("a", "ro", run, 1, 0, 10))
+        rows.append(row("a", "rp", run, 1, 2, 12))
+        rows.append(row("d", "ro", run, int(run < 2), 1, 14, deadlines=1, orders=3))
+        rows.append(row("d", "rp", run, 1, 3, 13, deadlines=1, orders=3))
+    found = dict(claims(build_cells(rows, ["ro", "rp"])))
+    assert found["fewer replans with RO than RP"].startswith("holds (")
+    # in dl RO executes 14 actions against RP's 13: the claim holds in one group of two
+    assert found["fewer actions executed with RO than RP"].startswith("holds in 1 of 2")
+    # 8 discordant pairs, all for RP: p = 2 / 2**8
+    assert found["RP's coverage higher than RO's with deadlines"] == \
+        "holds (RP 100% vs RO 20%, McNemar p = 0.008)"

@@ -342,8 +342,10 @@ def _init_worker(config: EvalConfig) -> None:
 
 
 def _init_pool_worker(config: EvalConfig) -> None:
-    """A pool worker: one torch thread for a learned policy (its single-sample forward gains
-    nothing from a second one, which the other workers need)."""
+    """A pool worker (or the sweep's own process with one worker): one torch thread for a
+    learned policy (its single-sample forward gains nothing from a second one, which the other
+    workers need; with one worker, torch's default threads made an episode cost 0.9-1.8 s
+    instead of 0.16 s)."""
     if any(is_learned(p) for p in config.policies):
         import torch  # only for a learned policy: a sweep of RO/RP never loads torch (2.5 s)
 
@@ -374,7 +376,7 @@ def _plan_initial(name: str) -> str:
 
 def _local(config: EvalConfig, keys: Sequence[EpisodeKey], workers: int) -> Iterator:
     if workers <= 1:
-        _init_worker(config)
+        _init_pool_worker(config)  # one torch thread here too: 0.16 s an episode, not 0.9-1.8
         for key in keys:
             yield _run_in_worker(key)
         return

@@ -222,6 +222,52 @@ def markdown(cells: Sequence[Cell]) -> str:
         lines.append(paired)
         lines.append("")
     lines.append(causes_markdown(cells))
+    found = claims_markdown(cells)
+    if found:
+        lines += ["", found]
+    return "\n".join(lines)
+
+
+def claims(cells: Sequence[Cell], ro: str = "ro", rp: str = "rp") -> List[Tuple[str, str]]:
+    """Paper 000's three claims on Table 4a, checked on ``cells``: ``(claim, verdict)`` with
+    the numbers (an empty list without both RO and RP). A claim holds in a group when its
+    inequality does; coverage is also tested by McNemar, the paper's claim being a
+    difference, so one inside the noise is called a tie."""
+    at = {(c.group, c.policy): c for c in cells}
+    groups = [g for g, _, _ in GROUPS if (g, ro) in at and (g, rp) in at]
+    if not groups:
+        return []
+    out = []
+    for what, field_name in (("fewer replans with RO than RP", "replans"),
+                             ("fewer actions executed with RO than RP", "actions")):
+        parts, held = [], 0
+        for g in groups:
+            a, b = getattr(at[g, ro], field_name), getattr(at[g, rp], field_name)
+            held += a < b
+            parts.append(f"{g} {a:.2f} vs {b:.2f}")
+        verdict = "holds" if held == len(groups) else f"holds in {held} of {len(groups)} groups"
+        out.append((what, f"{verdict} ({'; '.join(parts)})"))
+    if ("dl", ro) in at and ("dl", rp) in at:
+        a, b = at["dl", ro], at["dl", rp]
+        cmp = b.comparison if b.comparison is not None else None
+        p = f", McNemar p = {_p(cmp.p)}" if cmp is not None else ""
+        if b.coverage > a.coverage and cmp is not None and cmp.p < 0.05:
+            verdict = "holds"
+        elif b.coverage > a.coverage:
+            verdict = "higher, but a tie within the noise"
+        else:
+            verdict = "does not hold"
+        out.append(("RP's coverage higher than RO's with deadlines",
+                    f"{verdict} (RP {b.coverage:.0%} vs RO {a.coverage:.0%}{p})"))
+    return out
+
+
+def claims_markdown(cells: Sequence[Cell]) -> str:
+    found = claims(cells)
+    if not found:
+        return ""
+    lines = ["| Paper 000's claim | Here |", "|---|---|"]
+    lines += [f"| {what} | {verdict} |" for what, verdict in found]
     return "\n".join(lines)
 
 
@@ -276,6 +322,10 @@ def terminal(cells: Sequence[Cell]) -> str:
                        f"{k.pairs:>5} {f'{k.b}/{k.c}':>9} {_p(k.p):>9}  "
                        f"{gat_diff_text(k):<22} {k.verdict}")
         out.append(TIE_NOTE)
+    found = claims(cells)
+    if found:
+        out.append("")
+        out += [f"paper 000's claim: {what}: {verdict}" for what, verdict in found]
     return "\n".join(out)
 
 

@@ -17,7 +17,7 @@ The two splits draw their seeds from different seed sequences (``TEST_SEED``,
 ``TRAIN_SEED``); :func:`check_disjoint` proves that no problem of one is a problem of the other
 (by generator seed and by problem text), and make_hard_suite runs it.
 
-    python -m planexec_env.domains.delivery.make_hard_suite [--tasks N] [--seeds N]
+    python -m planexec_env.domains.delivery.make_hard_suite [--tasks N] [--seeds N] [--jobs J]
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ import argparse
 import hashlib
 import json
 import math
+import multiprocessing
 import os
 from pathlib import Path
 from typing import Dict, Iterable, List, Optional, Tuple
@@ -34,7 +35,7 @@ import numpy as np
 
 from ...planning.reference import ReferenceSearch
 from ...task import load_task
-from . import DOMAIN_FILE, HERE
+from . import DOMAIN_FILE, HERE, STOCHASTIC_HARD
 from .generator import DeliveryProblem, generate
 from .make_suite import check_plan_valid, record, reference
 
@@ -43,7 +44,6 @@ TEST_SIZE, TRAIN_SIZE = 40, 200
 DEADLINE_SHARE = 0.8
 FACTOR_RANGE = (1.2, 1.5)
 HARD_DIR = HERE / "suite_hard"
-STOCHASTIC_HARD = HERE / "stochastic_hard.toml"
 
 
 def draw(rng: np.random.Generator) -> Tuple[dict, Optional[float]]:
@@ -87,32 +87,47 @@ def check_disjoint(test: Iterable[Tuple[dict, Optional[float]]],
         raise ValueError("the hard tier's splits share a problem")
 
 
-def build_test_split(count: int, search: ReferenceSearch) -> dict:
-    """Writes the test split into ``suite_hard/``; its manifest."""
+def _test_task(job: Tuple[int, dict, Optional[float], dict]) -> Tuple[dict, str, int]:
+    """One test task's files and manifest entry (in a worker process), a line for the log,
+    and its searches' wall-clock safety-net hits."""
+    k, params, factor, settings = job
+    search = ReferenceSearch(**settings)
+    name = task_name("test", k)
+    free = generate(**params, name=name)
+    result = reference(free, HARD_DIR, search)
+    if factor is None:
+        entry = record(free, result, HARD_DIR, params, deadlines=False)
+    else:
+        timed, deadline = with_deadline(free, result.makespan, factor)
+        entry = record(timed, result, HARD_DIR, params, deadlines=True, deadline=deadline,
+                       deadline_factor=factor)
+        check_plan_valid(timed, result, HARD_DIR)
+    line = (f"{name}: {params['robots']} robots, {params['orders']} orders, best "
+            f"{result.makespan:g} (lower bound {result.lower_bound:g}), deadline "
+            f"{entry.get('deadline', '-')}, {result.seconds:.0f} s")
+    return entry, line, search.clock_limited
+
+
+def build_test_split(count: int, settings: dict, jobs: int = 1) -> dict:
+    """Writes the test split into ``suite_hard/`` (``jobs`` tasks searched at once; the
+    result does not depend on it); its manifest."""
     HARD_DIR.mkdir(exist_ok=True)
     for old in list(HARD_DIR.glob("*.pddl")) + list((HARD_DIR / "plans").glob("*.plan")):
         old.unlink()
     check_disjoint(draws(TEST_SEED, count), draws(TRAIN_SEED, TRAIN_SIZE))
-    tasks = []
-    for k, (params, factor) in enumerate(draws(TEST_SEED, count)):
-        name = task_name("test", k)
-        free = generate(**params, name=name)
-        result = reference(free, HARD_DIR, search)
-        if factor is None:
-            entry = record(free, result, HARD_DIR, params, deadlines=False)
-        else:
-            timed, deadline = with_deadline(free, result.makespan, factor)
-            entry = record(timed, result, HARD_DIR, params, deadlines=True, deadline=deadline,
-                           deadline_factor=factor)
-            check_plan_valid(timed, result, HARD_DIR)
-        tasks.append(entry)
-        print(f"{name}: {params['robots']} robots, {params['orders']} orders, best "
-              f"{result.makespan:g} (lower bound {result.lower_bound:g}), deadline "
-              f"{entry.get('deadline', '-')}, {result.seconds:.0f} s", flush=True)
+    work = [(k, params, factor, settings)
+            for k, (params, factor) in enumerate(draws(TEST_SEED, count))]
+    tasks, clock = [], 0
+    with multiprocessing.get_context("spawn").Pool(max(1, jobs)) as pool:
+        for entry, line, limited in pool.imap(_test_task, work):
+            tasks.append(entry)
+            clock += limited
+            print(line, flush=True)
     manifest = {"test_seed": TEST_SEED, "train_seed": TRAIN_SEED,
                 "deadline_share": DEADLINE_SHARE, "factor_range": list(FACTOR_RANGE),
-                "stochastic": STOCHASTIC_HARD.name, "reference_search": search.settings(),
-                "clock_limited": search.clock_limited, "tasks": tasks}
+                "stochastic": STOCHASTIC_HARD.name,
+                "reference_search": ReferenceSearch(**settings).settings(),
+                "clock_limited": clock, "tasks": tasks}
     (HARD_DIR / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
     return manifest
 
@@ -160,11 +175,12 @@ def train_split(count: int = TRAIN_SIZE, folder: Optional[Path] = None):
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tasks", type=int, default=TEST_SIZE, help="test tasks")
-    parser.add_argument("--seeds", type=int, default=16, help="LPG-td seeds per search")
-    parser.add_argument("--rounds", type=int, default=6, help="tightening rounds at most")
+    parser.add_argument("--seeds", type=int, default=8, help="LPG-td seeds per search")
+    parser.add_argument("--rounds", type=int, default=3, help="tightening rounds at most")
+    parser.add_argument("--jobs", type=int, default=1, help="tasks searched at once")
     args = parser.parse_args(argv)
-    manifest = build_test_split(args.tasks, ReferenceSearch(seeds=args.seeds,
-                                                            rounds=args.rounds))
+    manifest = build_test_split(args.tasks, dict(seeds=args.seeds, rounds=args.rounds),
+                                args.jobs)
     print(f"{len(manifest['tasks'])} tasks written to {HARD_DIR}")
 
 
