@@ -124,7 +124,8 @@ def _eval(args) -> int:
                         runs=10 if args.full else args.runs, seed=args.seed, tasks=args.tasks,
                         planner=args.planner, initial_planner=args.initial_planner,
                         time_limit=args.time_limit, stochastic=args.stochastic,
-                        ro_max_seconds=args.ro_max_seconds, workers=args.workers,
+                        ro_max_seconds=args.ro_max_seconds,
+                        ro_max_expansions=args.ro_max_expansions, workers=args.workers,
                         backend=args.backend, address=args.address,
                         progress=not args.no_progress)
 
@@ -239,6 +240,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--ro-max-seconds", type=_positive_float, default=None, metavar="S",
                     help="RO's wall-clock safety net per decision (default: the policy's, 60 "
                          "s; its search is bounded by expansions)")
+    ev.add_argument("--ro-max-expansions", type=_positive_int, default=None, metavar="N",
+                    help="RO's effort bound per decision in search nodes expanded (default: "
+                         "the policy's, 20,000; the hard tier's tables use 2,000)")
     ev.add_argument("--no-progress", action="store_true")
     ev.set_defaults(run=_eval)
 

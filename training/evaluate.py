@@ -543,13 +543,19 @@ def eval_command(*, out: Union[str, Path] = "results/paper", suite: str = "paper
                  tasks: Optional[Sequence[str]] = None, planner: str = "portfolio",
                  initial_planner: str = REFERENCE, time_limit: float = 30.0,
                  stochastic: str = "default", ro_max_seconds: Optional[float] = None,
-                 workers: int = 1, backend: str = "local", address: Optional[str] = None,
+                 ro_max_expansions: Optional[int] = None, workers: int = 1,
+                 backend: str = "local", address: Optional[str] = None,
                  progress: bool = True) -> int:
     """``planexec eval``: the sweep into ``out/results.sqlite`` (resuming what is there),
     then Table 4a of the sweep's rows for ``policies`` and ``runs``, printed and written to
     ``out/table4a.{md,csv,png}``. Returns 1 if an episode raised, else 0; a bad setting
     raises ValueError before any episode or file."""
-    options = {} if ro_max_seconds is None else {"ro": {"max_seconds": ro_max_seconds}}
+    ro: Dict[str, object] = {}
+    if ro_max_seconds is not None:
+        ro["max_seconds"] = ro_max_seconds
+    if ro_max_expansions is not None:
+        ro["max_expansions"] = ro_max_expansions
+    options = {"ro": ro} if ro else {}
     config = EvalConfig(suite=suite, split=split, policies=tuple(policies), runs=runs, seed=seed,
                         tasks=None if tasks is None else tuple(tasks), planner=planner,
                         initial_planner=initial_planner, plan_time_limit=time_limit,
