@@ -287,7 +287,8 @@ class DispatchEnv(gym.Env):
         self._task_cache: Dict[Tuple[str, str], Task] = {}
         sources = [(d, p) for _, d, p in self.tasks]
         if generator is not None:
-            sources.append(tuple(generator(0)[1:]))
+            _, domain, problem = generator(0)
+            sources.append((domain, problem))
         samples = [self._load(d, p) for d, p in sources]
         self._schemas = list(schemas) if schemas is not None else sorted(
             {a.schema for t in samples for a in t.actions})
