@@ -229,12 +229,13 @@ def test_a_passed_window_is_lost_from_a_later_state(deadline_example, domain_fil
 
 
 def _tightened_states(entry, prefixes, factors):
-    """States along ``entry``'s initial plan (sequential view; "now" the next step's planned
-    start), with its deadlines brought ``factor`` times as near."""
-    from planexec_env.planning import plan_task
+    """States along ``entry``'s initial plan, its shipped reference plan (sequential view;
+    "now" the next step's planned start), with its deadlines brought ``factor`` times as
+    near."""
+    from planexec_env.planning.reference import shipped_plan
 
     task = entry.task()
-    plan = plan_task(task, "best").plan
+    plan = shipped_plan(task, entry.plan_file).plan
     view = sequential_view(task)
     steps = list(plan.steps)
     for k in prefixes:
@@ -249,9 +250,14 @@ def _tightened_states(entry, prefixes, factors):
 
 @pytest.mark.parametrize("name", ["delivery_deadline_00", "delivery_deadline_03"])
 def test_no_plan_exists_where_the_stronger_tests_prove_the_goal_lost(name):
-    """Soundness against the planner: on states along a plan, with the deadlines 0.2, 0.3 and
-    0.45 times as far, the portfolio finds no plan wherever the pairs or the competing goals
-    prove the goal lost (and it finds one for some state nothing proves lost)."""
+    """Soundness against the planner: on states along a plan, with the deadlines 0.35, 0.5 and
+    0.75 times as far, the portfolio finds no plan wherever the pairs or the competing goals
+    prove the goal lost (and it finds one for some state nothing proves lost).
+
+    The deadlines are due at 1.5x the best known makespan (about 95); these factors bring them
+    to about 33, 47 and 71 from the start, as 0.2, 0.3 and 0.45 did to the old 162: on both
+    tasks some state is then lost by the relaxed schedule alone, some by the stronger tests
+    only, and some by neither."""
     from planexec_env.domains.delivery.suite import load_suite
     from planexec_env.planning import make_planner
     from planexec_env.task.writer import problem_text
@@ -259,7 +265,7 @@ def test_no_plan_exists_where_the_stronger_tests_prove_the_goal_lost(name):
     entry = next(e for e in load_suite() if e.name == name)
     planner = make_planner("portfolio")
     proved = solved = 0
-    for task, props, values, tils in _tightened_states(entry, (0, 4, 8), (0.2, 0.3, 0.45)):
+    for task, props, values, tils in _tightened_states(entry, (0, 4, 8), (0.35, 0.5, 0.75)):
         if unreachable_goals(task, props, values, tils, strong=False) is not None:
             continue
         why = unreachable_goals(task, props, values, tils)
