@@ -10,6 +10,7 @@ import pytest
 import baselines
 from baselines.floors import GreedyPolicy
 from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE
+from planexec_env.domains.delivery.suite import load_suite
 from planexec_env.envs import make_dispatch_env
 from planexec_env.envs.parallel import DispatchParallelEnv
 
@@ -18,13 +19,20 @@ STOCHASTIC = str(Path(DOMAIN_FILE).parent / "stochastic.toml")
 START_AT = 60.0   # the late dispatcher starts here: the plan takes 74, the deadline is at 111
 
 
+def suite_deadline(name: str) -> float:
+    """The deadline of a paper-suite task, as its manifest records it."""
+    return next(e.deadline for e in load_suite("paper") if e.name == name)
+
+
 @pytest.fixture(scope="module")
 def tight(tmp_path_factory):
-    """delivery_deadline_05 with its three deadlines moved from 189.011 to 111."""
+    """delivery_deadline_05 with its three deadlines moved from the suite's (114.008, 1.5x
+    the best known makespan of 76.005) to 111."""
     path = tmp_path_factory.mktemp("goal_lost") / "delivery_deadline_05_tight.pddl"
     text = (SUITE / "delivery_deadline_05.pddl").read_text()
-    assert text.count("(at 189.011 ") == 3
-    path.write_text(text.replace("(at 189.011 ", "(at 111 "))
+    due = f"(at {suite_deadline('delivery_deadline_05'):g} "
+    assert text.count(due) == 3 and 111 < suite_deadline("delivery_deadline_05")
+    path.write_text(text.replace(due, "(at 111 "))
     return str(path)
 
 
@@ -121,19 +129,18 @@ def test_the_proof_counts_what_executing_actions_will_add(tight):
 
 # --- never a false end -------------------------------------------------------------------
 
-#: RO's GAT per (task, world, seed), recorded on the code before the goal-lost end: a TIL
-#: at 5 takes away a destination no goal needs, so that from then on the proof runs after
-#: every action end, and the tasks' own deadlines (148 to 200) are loose
+#: RO's GAT per (task, world, seed) on the running example, recorded on the code before the
+#: goal-lost end: a TIL at 20 takes away a destination no goal needs, so that from then on
+#: the proof runs after every action end, and the goal's own deadline (200) is loose. The
+#: suite tasks' GATs are measured in the test itself, by the same episodes with the check
+#: switched off (their files and deadlines change when the suite is regenerated).
 BEFORE = {
-    ("delivery_deadline_00", None): [87.005, 87.005],
-    ("delivery_deadline_00", "default"): [110.11742727194554, 115.40332949089753],
-    ("delivery_deadline_03", None): [85.006, 85.006],
-    ("delivery_deadline_03", "default"): [118.38454338801608, 85.11792944990935],
-    ("delivery_deadline_06", None): [71.006, 71.006],
-    ("delivery_deadline_06", "default"): [79.43833163656315, 75.2114663313817],
     ("running_example", None): [63.005, 63.005],
     ("running_example", "default"): [83.82196506132689, 70.07978491216433],
 }
+SEEDS = (0, 1)
+#: a TIL at 5 takes away a destination no goal needs in each of these suite tasks (their own
+#: deadlines moved to 3x the best known makespan, as loose as the suite's 148-200 once were)
 EARLY = {"delivery_deadline_00": "wp3", "delivery_deadline_03": "wp2",
          "delivery_deadline_06": "wp1"}
 
@@ -145,7 +152,13 @@ def early_copy(tmp_path, name):
             " (at 20 (not (delivery_destination wp0))) (at 200 (not (delivery_destination wp1)))")
     else:
         wp = EARLY[name]
-        text = (SUITE / f"{name}.pddl").read_text().replace(
+        entry = next(e for e in load_suite("paper") if e.name == name)
+        due, loose = f"(at {entry.deadline:g} ", f"(at {3 * entry.best_makespan:g} "
+        text = (SUITE / f"{name}.pddl").read_text()
+        assert text.count(due) == entry.orders
+        # the task's own deadlines loose again (1.5x the best known makespan is tight enough
+        # to fail RO in the stochastic world for other reasons), at 3x
+        text = text.replace(due, loose).replace(
             f"(delivery_destination {wp})",
             f"(delivery_destination {wp}) (at 5 (not (delivery_destination {wp})))", 1)
     path = tmp_path / f"{name}_early.pddl"
@@ -155,26 +168,36 @@ def early_copy(tmp_path, name):
 
 @pytest.mark.parametrize("name", sorted(EARLY) + ["running_example"])
 def test_ro_still_succeeds_with_the_same_gat_when_a_deadline_passes(name, tmp_path):
+    """Each episode twice, with the goal-lost check and with it switched off: the same
+    success and the same GAT (a check that ended an episode that can still succeed would
+    change both); on the running example the GATs are also the recorded ones."""
     path = early_copy(tmp_path, name)
     checks = []
     for world in (None, "default"):
         env = make_dispatch_env(str(DOMAIN_FILE), path,
                                 stochastic=STOCHASTIC if world else None)
         lost = env.goal_lost
+        policy = baselines.make("ro", env)
 
         def counting(strong=True):
             checks.append(strong)
             return lost(strong)
 
-        env.goal_lost = counting
-        policy = baselines.make("ro", env)
-        for seed, gat in enumerate(BEFORE[name, world]):
+        def run(seed, check):
+            env.goal_lost = counting if check else (lambda strong=True: None)
             obs, info = env.reset(seed=seed)
             policy.reset()
             while True:
                 obs, reward, terminated, truncated, info = env.step(policy.act(obs, info))
                 if terminated or truncated:
-                    break
+                    return info, terminated
+
+        for seed in SEEDS:
+            off, _ = run(seed, check=False)
+            assert off["success"], off["failure_reason"]   # the scenario can succeed
+            info, terminated = run(seed, check=True)
             assert info["success"] and terminated, info["failure_reason"]
-            assert info["gat"] == pytest.approx(gat)
+            assert info["gat"] == pytest.approx(off["gat"])
+            if (name, world) in BEFORE:
+                assert info["gat"] == pytest.approx(BEFORE[name, world][seed])
     assert len(checks) >= 8 and any(checks)   # the check did run, strong as the TIL passed
