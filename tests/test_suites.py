@@ -6,7 +6,7 @@ import shutil
 
 import pytest
 
-from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE, SUITE_DIR
+from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE
 from planexec_env.domains.delivery import make_hard_suite as hard
 from planexec_env.domains.delivery.suite import HARD_DIR, load_suite
 from planexec_env.plans.time_triggered import TimeTriggeredPlan
