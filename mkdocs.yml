@@ -24,6 +24,7 @@ nav:
       - "002: macro repair": paper-002.md
       - "003: repairing trees": paper-003.md
       - Learned dispatchers: learned.md
+  - Leaderboard: leaderboard.md
   - Benchmarks: benchmarks.md
   - Reproducibility: reproducibility.md
   - Planners: planners.md

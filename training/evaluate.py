@@ -577,7 +577,8 @@ def eval_command(*, out: Union[str, Path] = "results/paper", suite: str = "paper
     names = {e.name for e in config.entries()}
     rows = [r for r in rows if r["policy"] in policies and r["run"] < config.runs and
             r["task"] in names]
-    cells = write_tables(rows, out, policies)
+    # the paper's numbers stand beside the paper suite's rows only
+    cells = write_tables(rows, out, policies, paper=config.suite == "paper")
     print(terminal(cells))
     limited = sum(1 for r in rows if r.get("clock_limited"))
     print(f"clock-limited episodes: {limited} of {len(rows)} (a planner call or a decision met "

@@ -113,11 +113,12 @@ def mean_ci(values: Sequence[float]) -> Tuple[float, float]:
 
 
 def build_cells(rows: Iterable[dict], policies: Optional[Sequence[str]] = None,
-                overall: bool = False) -> List[Cell]:
+                overall: bool = False, paper: bool = True) -> List[Cell]:
     """The table's cells, group by group (then, with ``overall``, group "all" over every
     task), in the order of ``policies`` (default: sorted). Each cell of a policy other than
     the reference (``stats.reference``: RO if present, else the first policy) has its
-    ``comparison`` with the reference on the same group's episodes."""
+    ``comparison`` with the reference on the same group's episodes; ``paper``: paper 000's
+    numbers beside the groups (for the paper suite only)."""
     rows = list(rows)
     by: Dict[Tuple[str, str], List[dict]] = {}
     for row in rows:
@@ -142,7 +143,8 @@ def build_cells(rows: Iterable[dict], policies: Optional[Sequence[str]] = None,
             cells.append(Cell(group, policy, len(runs), len(ok), len(ok) / len(runs),
                               wilson(len(ok), len(runs)), replans[0], replans[1], actions[0],
                               actions[1], sum(gats) / len(gats) if gats else math.nan,
-                              PAPER.get((group, policy)), _causes(ok), comparison))
+                              PAPER.get((group, policy)) if paper else None, _causes(ok),
+                              comparison))
     return cells
 
 
@@ -404,11 +406,11 @@ def plot(cells: Sequence[Cell], path: Path) -> None:
 
 
 def write_tables(rows: Sequence[dict], out_dir: Path,
-                 policies: Optional[Sequence[str]] = None) -> List[Cell]:
+                 policies: Optional[Sequence[str]] = None, paper: bool = True) -> List[Cell]:
     """table4a.md, table4a.csv and table4a.png in ``out_dir``; returns the cells (each group,
     then "all" over every task)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    cells = build_cells(rows, policies, overall=True)
+    cells = build_cells(rows, policies, overall=True, paper=paper)
     (out_dir / "table4a.md").write_text(markdown(cells) + "\n")
     write_csv(cells, out_dir / "table4a.csv")
     if cells:
