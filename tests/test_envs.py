@@ -434,3 +434,26 @@ def test_step_is_composed_of_the_public_step_api():
         if terminated or truncated:
             break
     assert info["success"]
+
+
+@pytest.mark.parametrize("action", [10 ** 6, -1, 2.5, "3", None, True])
+def test_an_action_outside_the_action_space_is_a_clear_error(action):
+    """As Gymnasium's own envs do; a masked action inside the space stays a penalised no-op."""
+    env = running_env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="not in the action space Discrete"):
+        env.step(action)
+    valid = np.flatnonzero(env.action_masks())[0]  # an np.int64: numpy integers are actions
+    obs, reward, terminated, truncated, info = env.step(valid)
+    assert not info["invalid_action"]
+
+
+@pytest.mark.parametrize("action", [10 ** 6, -1, 2.5, None])
+def test_the_parallel_env_refuses_an_action_outside_the_space(action):
+    from planexec_env.envs.parallel import DispatchParallelEnv
+
+    env = DispatchParallelEnv([("running", str(DOMAIN_FILE), str(RUNNING_EXAMPLE))],
+                              stochastic=None)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="not in the action space"):
+        env.step({agent: action for agent in env.agents})

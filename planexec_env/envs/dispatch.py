@@ -112,8 +112,9 @@ class DispatchEnv(gym.Env):
     left (the repairer is deterministic: it would give the same plan again) unless nothing
     else is valid; and, when nothing is executing and an executed time has broken the plan's
     temporal network (no node of a broken plan starts again), offers REPAIR and not WAIT,
-    which could only let the clock run to the time limit. An invalid
-    action is a no-op with a penalty and ``info["invalid_action"] = True``.
+    which could only let the clock run to the time limit. A masked action is a no-op with a
+    penalty and ``info["invalid_action"] = True``; a value outside the action space (``-1``,
+    ``max_nodes + 2``, ``2.5``, ``"3"``, ``None``) raises ValueError, as Gymnasium's envs do.
 
     ## Observation Space
     A Dict of fixed-size float32 Boxes, padded to ``max_nodes``/``max_props``/...:
@@ -411,6 +412,7 @@ class DispatchEnv(gym.Env):
     def step(self, action):
         if self.executor is None:
             raise RuntimeError("call reset() before step()")
+        action = checked_action(action, self.action_space)
         if self._terminated:
             self._last_invalid = True
             return self.observe(), 0.0, True, False, self.step_info()
@@ -694,6 +696,17 @@ def _conditions_bits(action) -> int:
 def _times_text(head: str, times: Sequence[float]) -> str:
     """``"the deadline at 111"``, ``"the deadlines at 100, 111"``."""
     return f"{head}{'s' if len(times) > 1 else ''} at {', '.join(f'{t:g}' for t in times)}"
+
+
+def checked_action(action, space: spaces.Discrete) -> int:
+    """``action`` as an int if it is in ``space``; ValueError naming it otherwise, as
+    Gymnasium's own envs refuse an action outside their action space (a masked action in it
+    is a penalised no-op instead, see the Action Space)."""
+    if isinstance(action, (bool, np.bool_)) or not space.contains(action):
+        raise ValueError(f"action {action!r} is not in the action space {space}: give an "
+                         f"integer in 0..{int(space.n) - 1} (a node, WAIT = {int(space.n) - 2},"
+                         f" REPAIR = {int(space.n) - 1})")
+    return int(action)
 
 
 def _plan_of(result: PlannerResult) -> TimeTriggeredPlan:

@@ -10,7 +10,7 @@ from pettingzoo import ParallelEnv
 
 from . import DELIVERY_ID, DISPATCH_ID, pettingzoo_name
 from .delivery import delivery_kwargs
-from .dispatch import DispatchEnv
+from .dispatch import DispatchEnv, checked_action
 
 
 class DispatchParallelEnv(ParallelEnv):
@@ -127,7 +127,8 @@ class DispatchParallelEnv(ParallelEnv):
         invalid = {a: False for a in self.agents}
         team = 0.0
         acted = False
-        dispatches = [(a, int(actions.get(a, self.WAIT))) for a in self.agents]
+        dispatches = [(a, checked_action(actions.get(a, self.WAIT), env.action_space))
+                      for a in self.agents]
         for agent, action in dispatches:
             if action in (self.WAIT, self.REPAIR):
                 continue
