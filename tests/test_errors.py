@@ -1,6 +1,7 @@
 """Bad PDDL gives a PDDLError naming the file and line; the CLI prints one line, exits 2."""
 
 import math
+import re
 import subprocess
 import sys
 
@@ -247,3 +248,24 @@ def test_a_bad_stochastic_model_fails_at_make_not_at_reset(tmp_path):
     model.write_text("[actions.goto_waypoint]\nfailure_probability = nan\n")
     with pytest.raises(StochasticModelError, match="failure_probability"):
         make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), stochastic=str(model))
+
+
+@pytest.mark.parametrize("old, new, field", [
+    ('fact = "(machine_on ?m)"', 'fact = "(machine_onn ?m)"', "sensing[0].fact"),
+    ('when = "(robot_at ?r ?m)"', 'when = "(robot_att ?r ?m)"', "sensing[0].when"),
+    ('literal = "(machine_on ?m)"', 'literal = "(machine_onn ?m)"', "events[0].literal"),
+])
+def test_a_misspelt_predicate_in_a_stochastic_model_fails_when_the_env_is_made(
+        tmp_path, old, new, field):
+    """Not at the first reset, and not silently ignored: the file and the field are named."""
+    from planexec_env.domains.delivery import STOCHASTIC_FILE
+    from planexec_env.envs import make_dispatch_env
+    from planexec_env.errors import StochasticModelError
+
+    text = STOCHASTIC_FILE.read_text()
+    assert old in text
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace(old, new, 1))
+    with pytest.raises(StochasticModelError, match=rf"bad.toml: {re.escape(field)}: unknown "
+                                                   r"predicate"):
+        make_dispatch_env(str(DOMAIN_FILE), str(RUNNING_EXAMPLE), stochastic=str(bad))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union, cast
+from typing import Callable, Dict, List, Optional, Sequence, Set, Tuple, Union, cast
 
 import gymnasium as gym
 import numpy as np
@@ -16,7 +16,7 @@ from ..planning.reference import shipped_plan
 from ..plans.graph import build_plan_graph
 from ..plans.time_triggered import TimeTriggeredPlan
 from ..sim import EXECUTING, Executor, GroundModel, ReplanRepairer, StochasticModel
-from ..task import Task, load_task
+from ..task import Task, load_task, sexpr
 from ..task.reachability import goal_loss
 from .observation import ObservationLayout, build_observation
 
@@ -295,7 +295,8 @@ class DispatchEnv(gym.Env):
             {a.schema for t in samples for a in t.actions})
         # read and checked once, here: a bad model fails at make, not at reset
         self._stochastic_source = StochasticModel.resolve(
-            stochastic, {a.schema for t in samples for a in t.actions})
+            stochastic, {a.schema for t in samples for a in t.actions},
+            declared_predicates(samples))
         self.owner_type = owner_type
         robots_seen = max((len(t.objects_of_type(owner_type)) for t in samples), default=0)
         plans = [_plan_of(self._initial_plan(t, p)) for t, (_, p) in zip(samples, sources)]
@@ -696,6 +697,21 @@ def _conditions_bits(action) -> int:
 def _times_text(head: str, times: Sequence[float]) -> str:
     """``"the deadline at 111"``, ``"the deadlines at 100, 111"``."""
     return f"{head}{'s' if len(times) > 1 else ''} at {', '.join(f'{t:g}' for t in times)}"
+
+
+def declared_predicates(tasks: Sequence[Task]) -> Optional[Set[str]]:
+    """The predicate names the tasks' domains declare (a stochastic model naming another one
+    is refused when the env is made, not at the first reset); None when a domain declares no
+    ``:predicates`` section (nothing to check against)."""
+    names: Set[str] = set()
+    for text in sorted({t.domain_pddl for t in tasks}):
+        domain = sexpr.parse(text, "domain")
+        try:
+            declared = sexpr.section(cast(List[sexpr.SExpr], domain), ":predicates")[1:]
+        except KeyError:
+            return None
+        names.update(str(p[0]) for p in declared if isinstance(p, list) and p)
+    return names
 
 
 def checked_action(action, space: spaces.Discrete) -> int:
