@@ -38,6 +38,7 @@ from baselines import PlanOrderPolicy
 from baselines.bailout import BailoutReplanRepairer, GotoBailouts
 from baselines.replanner import SituatedReplanRepairer
 from planexec_env.domains.delivery import DOMAIN_FILE, generate
+from planexec_env.domains.delivery.generator import deadline_at
 from planexec_env.domains.delivery.make_suite import DEADLINE_FACTOR
 from planexec_env.envs.dispatch import DispatchEnv
 from planexec_env.planning import make_planner, plan_task
@@ -75,11 +76,6 @@ class FaultCase:
 #: the planner of the best known makespan (planexec_env.planning.BestPlanner: the best of eight
 #: effort-bounded LPG-td seeds, then action elimination and left-shifting)
 BEST_PLANNER = "best"
-
-
-def _deadline(factor: float, makespan: float) -> float:
-    """``factor * makespan`` rounded up to the millisecond (the suite's rule)."""
-    return math.ceil(factor * makespan * 1000) / 1000
 
 
 def fault_cases(folder: Path, robots: Sequence[int] = (2, 3, 4), instances: int = 8,
@@ -122,10 +118,10 @@ def fault_cases(folder: Path, robots: Sequence[int] = (2, 3, 4), instances: int 
             best_makespan = min([result.plan.makespan]
                                 + ([best.plan.makespan] if best.solved else []))
             if deadline_factor is None:
-                deadline = _deadline(DEADLINE_FACTOR, result.plan.makespan)
+                deadline = deadline_at(DEADLINE_FACTOR, result.plan.makespan)
                 suffix = ""
             else:
-                deadline = _deadline(deadline_factor, best_makespan)
+                deadline = deadline_at(deadline_factor, best_makespan)
                 suffix = f"_x{round(deadline_factor * 100)}"
                 result = best
                 if not result.solved:

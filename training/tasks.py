@@ -13,7 +13,6 @@ per machine.
 from __future__ import annotations
 
 import hashlib
-import math
 from pathlib import Path
 from typing import Dict, List, Tuple
 
@@ -86,9 +85,8 @@ def training_pool(size: int = 48, seed: int = 0, layout: Dict[str, object] = Non
             result = plan_task(free, DEFAULT_INITIAL_PLANNER, 30.0)
             if not result.solved:
                 continue
-            due = math.ceil(DEADLINE_FACTOR * result.plan.makespan * 1000) / 1000
-            problem = problem.with_deadlines({w: due for w in problem.destinations},
-                                             name=f"{problem.name}_deadline")
+            problem, _ = problem.due_at(DEADLINE_FACTOR, result.plan.makespan,
+                                        f"{problem.name}_deadline")
         text = problem.to_pddl()
         if hashlib.sha256(text.encode()).hexdigest() in held_out:
             continue

@@ -22,6 +22,11 @@ SQUARE = 25.0
 MIN_DISTANCE, MAX_DISTANCE = 1, 36
 
 
+def deadline_at(factor: float, makespan: float) -> float:
+    """``factor * makespan`` rounded up to the millisecond (plans come at that resolution)."""
+    return math.ceil(factor * makespan * 1000) / 1000
+
+
 @dataclass
 class DeliveryProblem:
     """A generated problem: its layout, goals and the PDDL text."""
@@ -42,6 +47,13 @@ class DeliveryProblem:
     def with_deadlines(self, deadlines: Dict[str, float], name: Optional[str] = None
                        ) -> "DeliveryProblem":
         return replace(self, deadlines=dict(deadlines), name=name or self.name)
+
+    def due_at(self, factor: float, makespan: float, name: Optional[str] = None
+               ) -> Tuple["DeliveryProblem", float]:
+        """Every order due at :func:`deadline_at` ``(factor, makespan)`` (the suites' rule), and
+        that due time."""
+        deadline = deadline_at(factor, makespan)
+        return self.with_deadlines({w: deadline for w in self.destinations}, name), deadline
 
     def to_pddl(self) -> str:
         places = self.waypoints + self.machines

@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import math
 import multiprocessing
 import os
 from pathlib import Path
@@ -36,7 +35,7 @@ import numpy as np
 from ...planning.reference import ReferenceSearch
 from ...task import load_task
 from . import DOMAIN_FILE, HERE, STOCHASTIC_HARD
-from .generator import DeliveryProblem, generate
+from .generator import generate
 from .make_suite import check_plan_valid, record, reference
 
 TEST_SEED, TRAIN_SEED = 30_2026, 31_2026
@@ -63,12 +62,6 @@ def draws(seed: int, count: int) -> List[Tuple[dict, Optional[float]]]:
 
 def task_name(split: str, k: int) -> str:
     return f"hard_{split}_{k:03d}"
-
-
-def with_deadline(problem: DeliveryProblem, makespan: float, factor: float
-                  ) -> Tuple[DeliveryProblem, float]:
-    deadline = math.ceil(factor * makespan * 1000) / 1000
-    return problem.with_deadlines({w: deadline for w in problem.destinations}), deadline
 
 
 def check_disjoint(test: Iterable[Tuple[dict, Optional[float]]],
@@ -98,7 +91,7 @@ def _test_task(job: Tuple[int, dict, Optional[float], dict]) -> Tuple[dict, str,
     if factor is None:
         entry = record(free, result, HARD_DIR, params, deadlines=False)
     else:
-        timed, deadline = with_deadline(free, result.makespan, factor)
+        timed, deadline = free.due_at(factor, result.makespan)
         entry = record(timed, result, HARD_DIR, params, deadlines=True, deadline=deadline,
                        deadline_factor=factor)
         check_plan_valid(timed, result, HARD_DIR)
@@ -162,7 +155,7 @@ def train_split(count: int = TRAIN_SIZE, folder: Optional[Path] = None):
                 result = plan_task(load_task(DOMAIN_FILE, path), "best", 120.0)
                 if not result.solved or result.plan is None:
                     raise RuntimeError(f"{name}: the planner found no plan ({result.reason})")
-                timed, deadline = with_deadline(free, result.plan.makespan, factor)
+                timed, deadline = free.due_at(factor, result.plan.makespan)
                 path.write_text(timed.to_pddl())
                 known["deadline"] = deadline
             index[name] = known

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 from typing import Dict, List, Tuple
 
@@ -77,9 +76,7 @@ def record(problem: DeliveryProblem, result: ReferenceResult, folder: Path,
 def deadline_task(problem: DeliveryProblem, result: ReferenceResult, factor: float,
                   name: str) -> Tuple[DeliveryProblem, float]:
     """``problem`` with every order due at ``factor`` x its best known makespan."""
-    deadline = math.ceil(factor * result.makespan * 1000) / 1000
-    return problem.with_deadlines({w: deadline for w in problem.destinations}, name=name), \
-        deadline
+    return problem.due_at(factor, result.makespan, name)
 
 
 def check_plan_valid(problem: DeliveryProblem, result: ReferenceResult, folder: Path) -> None:
