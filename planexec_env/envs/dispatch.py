@@ -705,12 +705,10 @@ def declared_predicates(tasks: Sequence[Task]) -> Optional[Set[str]]:
     ``:predicates`` section (nothing to check against)."""
     names: Set[str] = set()
     for text in sorted({t.domain_pddl for t in tasks}):
-        domain = sexpr.parse(text, "domain")
         try:
-            declared = sexpr.section(cast(List[sexpr.SExpr], domain), ":predicates")[1:]
+            names.update(sexpr.predicates(cast(List[sexpr.SExpr], sexpr.parse(text, "domain"))))
         except KeyError:
             return None
-        names.update(str(p[0]) for p in declared if isinstance(p, list) and p)
     return names
 
 

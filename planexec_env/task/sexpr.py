@@ -97,6 +97,12 @@ def actions(domain: List[SExpr]) -> Iterator[List[SExpr]]:
             yield child
 
 
+def predicates(domain: List[SExpr]) -> List[str]:
+    """The predicate names a domain's ``(:predicates ...)`` section declares (KeyError when it
+    has none)."""
+    return [str(p[0]) for p in section(domain, ":predicates")[1:] if isinstance(p, list) and p]
+
+
 def add_condition(action: List[SExpr], timing: str, condition: SExpr) -> None:
     """Adds a condition to an action: ``timing`` is ``start``/``end``/``all`` for a durative
     action and ignored for an instantaneous one."""

@@ -26,7 +26,6 @@ import argparse
 import hashlib
 import json
 import multiprocessing
-import os
 from pathlib import Path
 from typing import Dict, Iterable, List, Optional, Tuple
 
@@ -34,6 +33,7 @@ import numpy as np
 
 from ...planning.reference import ReferenceSearch
 from ...task import load_task
+from ...task.loader import cache_dir
 from . import DOMAIN_FILE, HERE, STOCHASTIC_HARD
 from .generator import generate
 from .make_suite import check_plan_valid, record, reference
@@ -125,12 +125,6 @@ def build_test_split(count: int, settings: dict, jobs: int = 1) -> dict:
     return manifest
 
 
-def _cache_root() -> Path:
-    root = os.environ.get("PLANEXEC_CACHE_DIR") or os.path.join(
-        os.path.expanduser("~"), ".cache", "planexec")
-    return Path(root)
-
-
 def train_split(count: int = TRAIN_SIZE, folder: Optional[Path] = None):
     """The train split's entries, its problem files made (once) in ``folder`` (default: the
     cache's ``suites/hard-train``): deadlines from the ``best`` planner's plan of each
@@ -138,7 +132,7 @@ def train_split(count: int = TRAIN_SIZE, folder: Optional[Path] = None):
     from ...planning import plan_task
     from .suite import SuiteEntry
 
-    folder = Path(folder) if folder is not None else _cache_root() / "suites" / "hard-train"
+    folder = Path(folder) if folder is not None else cache_dir() / "suites" / "hard-train"
     folder.mkdir(parents=True, exist_ok=True)
     index_file = folder / f"index-{count}.json"
     index: Dict[str, dict] = json.loads(index_file.read_text()) if index_file.exists() else {}

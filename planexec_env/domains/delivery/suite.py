@@ -17,13 +17,12 @@ import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import List, Optional, Tuple
+from typing import List, Optional, Tuple, cast
 
 from . import DOMAIN_FILE, HERE, SUITE_DIR
-from ...task import load_task
+from ...task import load_task, sexpr
 
 HARD_DIR = HERE / "suite_hard"
-SHIPPED = ("paper", "hard")
 SPLITS = ("test", "train")
 
 
@@ -111,7 +110,6 @@ def entry_of(record: dict, folder: Path) -> SuiteEntry:
                       lower_bound=record.get("lower_bound"))
 
 
-_GOAL = re.compile(r"\(:goal", re.IGNORECASE)
 _TIL_DELETE = re.compile(r"\(\s*at\s+[-+]?\d[\d.]*\s+\(\s*not\b", re.IGNORECASE)
 
 
@@ -129,11 +127,9 @@ def folder_suite(folder) -> List[SuiteEntry]:
     entries = []
     for problem in files:
         text = problem.read_text()
-        if not _GOAL.search(text):
-            raise ValueError(f"{problem}: not a PDDL problem file (no :goal)")
         plan = path / "plans" / f"{problem.stem}.plan"
         entries.append(SuiteEntry(problem.stem, str(problem), bool(_TIL_DELETE.search(text)),
-                                  {"orders": _goal_count(text)},
+                                  {"orders": _goal_count(text, problem)},
                                   domain_file=str(domain if domain.exists() else DOMAIN_FILE),
                                   plan_file=str(plan) if plan.exists() else None))
     names = [e.name for e in entries]
@@ -142,17 +138,13 @@ def folder_suite(folder) -> List[SuiteEntry]:
     return entries
 
 
-def _goal_count(text: str) -> int:
-    """The number of positive goal atoms of a problem text (its ``(:goal ...)`` section)."""
-    start = _GOAL.search(text)
-    if start is None:
-        return 0
-    depth, body = 0, []
-    for ch in text[start.start():]:
-        depth += ch == "("
-        depth -= ch == ")"
-        body.append(ch)
-        if depth == 0:
-            break
-    atoms = re.findall(r"\(\s*([^\s()]+)[^()]*\)", "".join(body)[1:])
-    return sum(1 for a in atoms if a.lower() not in ("and", "not", ":goal"))
+def _goal_count(text: str, source: Path) -> int:
+    """The number of positive goal atoms of a problem text (the conjuncts of its ``:goal``
+    that are not negated); ValueError naming ``source`` when it has no ``:goal``."""
+    try:
+        goal = sexpr.section(cast(List[sexpr.SExpr], sexpr.parse(text, str(source))),
+                             ":goal")
+    except KeyError:
+        raise ValueError(f"{source}: not a PDDL problem file (no :goal)") from None
+    return sum(1 for c in sexpr.conjuncts(goal[1] if len(goal) > 1 else None)
+               if isinstance(c, list) and c and c[0] != "not")
