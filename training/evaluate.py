@@ -41,7 +41,7 @@ import baselines
 from planexec_env.domains.delivery import DOMAIN_FILE, resolve_stochastic
 from planexec_env.domains.delivery.suite import load_suite
 from planexec_env.envs import make_delivery_env
-from planexec_env.envs.delivery import REFERENCE
+from planexec_env.envs.delivery import REFERENCE, planner_of
 from planexec_env.errors import StochasticModelError
 from planexec_env.planning import PLANNERS, plan_task
 from planexec_env.sim import StochasticModel
@@ -369,8 +369,7 @@ def _plan_initial(name: str) -> str:
     entry = _RUNNER.entries[name]
     if config.initial_planner == REFERENCE and entry.plan_file:
         return name  # shipped: nothing to plan
-    planner = "best" if config.initial_planner == REFERENCE else config.initial_planner
-    plan_task(entry.task(), planner, config.plan_time_limit)
+    plan_task(entry.task(), planner_of(config.initial_planner), config.plan_time_limit)
     return name
 
 
@@ -456,8 +455,7 @@ def domain_names(domain_file: Union[str, Path]) -> Tuple[List[str], List[str]]:
     """The action schema and predicate names a PDDL domain declares."""
     domain = sexpr.parse(Path(domain_file).read_text(), str(domain_file))
     schemas = sorted(action[1] for action in sexpr.actions(domain))
-    declared = sexpr.section(domain, ":predicates")[1:]
-    return schemas, sorted(p[0] for p in declared if isinstance(p, list) and p)
+    return schemas, sorted(sexpr.predicates(domain))
 
 
 def _check_policies(policies: Sequence[str]) -> None:

@@ -251,7 +251,7 @@ def claims(cells: Sequence[Cell], ro: str = "ro", rp: str = "rp") -> List[Tuple[
         out.append((what, f"{verdict} ({'; '.join(parts)})"))
     if ("dl", ro) in at and ("dl", rp) in at:
         a, b = at["dl", ro], at["dl", rp]
-        cmp = b.comparison if b.comparison is not None else None
+        cmp = b.comparison
         p = f", McNemar p = {_p(cmp.p)}" if cmp is not None else ""
         if b.coverage > a.coverage and cmp is not None and cmp.p < 0.05:
             verdict = "holds"

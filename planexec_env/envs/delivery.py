@@ -15,6 +15,12 @@ from .dispatch import DispatchEnv
 REFERENCE = "reference"
 
 
+def planner_of(initial_planner: str) -> str:
+    """The planner that plans a task's initial plan under ``initial_planner``: for
+    :data:`REFERENCE`, ``best`` (the tasks that ship no reference plan), else itself."""
+    return "best" if initial_planner == REFERENCE else initial_planner
+
+
 def delivery_kwargs(suite: Optional[str] = "paper",
                     task: Union[None, str, Sequence[str]] = None,
                     generator: Optional[dict] = None, stochastic="default",
@@ -46,7 +52,7 @@ def delivery_kwargs(suite: Optional[str] = "paper",
         plans = {e.problem_file: e.plan_file for e in entries if e.plan_file}
     if kwargs.get("initial_planner", REFERENCE) == REFERENCE:
         # the suite's reference plans where it ships them, the "best" planner elsewhere
-        kwargs["initial_planner"] = "best"
+        kwargs["initial_planner"] = planner_of(REFERENCE)
         kwargs.setdefault("initial_plans", plans)
     return dict(tasks=tasks, generator=gen, stochastic=stochastic, **kwargs)
 
