@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple, Union
 
-from .results import ResultsStore
+from .results import ResultsStore, results_file
 from .stats import Comparison, compare, coverage_interval, reference
 from .tables import label
 
@@ -63,15 +63,6 @@ def parse_tier(text: str) -> Tier:
     if not sep or not name or not path:
         raise ValueError(f"{text!r} is not TIER=RESULTS (e.g. paper=results/paper/results.sqlite)")
     return (name, Path(path))
-
-
-def results_file(path: Union[str, Path]) -> Path:
-    """A results.sqlite, or the directory holding one; ValueError naming a missing one."""
-    path = Path(path)
-    file = path / "results.sqlite" if path.is_dir() else path
-    if not file.is_file():
-        raise ValueError(f"{file}: no such results file")
-    return file
 
 
 def newest_rows(path: Union[str, Path]) -> Tuple[str, List[dict]]:

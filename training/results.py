@@ -38,6 +38,15 @@ COLUMNS: Tuple[Tuple[str, str], ...] = (
 )
 NAMES = tuple(name for name, _ in COLUMNS)
 KEY = ("config_hash", "task", "policy", "run")
+
+
+def results_file(path: Union[str, Path]) -> Path:
+    """A results.sqlite, or the directory holding one; ValueError naming a missing one."""
+    path = Path(path)
+    file = path / "results.sqlite" if path.is_dir() else path
+    if not file.is_file():
+        raise ValueError(f"{file}: no such results file")
+    return file
 # what depends on the machine's speed, not on the episode: left out when comparing runs
 TIMING = ("planner_time", "policy_time", "wall_time", "finished_at")
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
-from .results import ResultsStore
+from .results import ResultsStore, results_file
 from .stats import Z95, Comparison, compare, coverage_interval, reference
 
 GROUPS: Tuple[Tuple[str, str, Optional[int]], ...] = (
@@ -424,10 +424,7 @@ def table_command(results: Union[str, Path], *, config: Optional[str] = None,
     holding it) for configuration ``config`` (needed when the file holds several), printed
     and written to ``out`` (default: beside the results file). ValueError for a missing or
     empty file."""
-    path = Path(results)
-    results = path / "results.sqlite" if path.is_dir() else path
-    if not results.exists():
-        raise ValueError(f"{results}: no such results file")
+    results = results_file(results)
     with ResultsStore(results) as store:
         hashes = store.config_hashes()
         if not hashes:
