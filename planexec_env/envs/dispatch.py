@@ -17,6 +17,7 @@ from ..plans.graph import build_plan_graph
 from ..plans.time_triggered import TimeTriggeredPlan
 from ..sim import EXECUTING, Executor, GroundModel, ReplanRepairer, StochasticModel
 from ..task import Task, load_task, sexpr
+from ..task.model import bitset
 from ..task.reachability import goal_loss
 from .observation import ObservationLayout, build_observation
 
@@ -687,11 +688,8 @@ class DispatchEnv(gym.Env):
 
 def _conditions_bits(action) -> int:
     """The propositions ground ``action`` needs (at start, over all, at end), as a bitset."""
-    bits = 0
-    for p in list(action.start.pre_pos.tolist()) + list(action.inv_pos.tolist()) + (
-            list(action.end.pre_pos.tolist()) if action.end is not None else []):
-        bits |= 1 << int(p)
-    return bits
+    return action.start.pre_pos_bits | bitset(action.inv_pos) | (
+        action.end.pre_pos_bits if action.end is not None else 0)
 
 
 def _times_text(head: str, times: Sequence[float]) -> str:

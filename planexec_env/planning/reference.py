@@ -166,7 +166,7 @@ def makespan_lower_bound(bounded: Task, upper: float, precision: float = 0.01) -
     a :data:`BoundedProblem`): its TILs are moved to that due time. No plan of the task
     without them reaches its goal before it, so it is a lower bound of the makespan.
     ``upper``: a makespan a plan reaches (the bisection's upper end)."""
-    props = int(sum(1 << int(p) for p in bounded.init_props.nonzero()[0]))
+    props = bounded.init_bits()
     values = bounded.init_values
     closing = sorted({til.prop for til in bounded.tils if not til.value})
 
