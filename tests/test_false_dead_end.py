@@ -63,18 +63,55 @@ def test_lpg_gives_up_without_claiming_a_proof(repair19):
 
 
 def test_a_real_dead_end_is_proved_without_the_ladder():
-    """No road to the island: relaxed reachability proves it before any planner runs (the
-    repair's reason says "no plan exists"), and the portfolio alone gets Kairos' proof at
-    level 0 (LPG-td's "goals cannot be reached" does not end the call, Kairos' proof does)."""
+    """No road to the island: the portfolio gets Kairos' proof at level 0 (LPG-td's "goals
+    cannot be reached" does not end the call, Kairos' proof does), relaxed reachability
+    proves it too, and the repair fails at level 0 saying "no plan exists"."""
     task = task_of("p_island.pddl")
     props = sum(1 << int(i) for i in np.flatnonzero(task.init_props))
     request = RepairRequest(task, props, task.init_values.copy(), [], None, 0.0)
     proof = ReplanRepairer("portfolio", 20).repair(request)
     assert not proof.ok and proof.reason.startswith("no plan exists: ")
-    assert proof.planner_result is not None and proof.planner_result.planner == "reachability"
     assert not proof.planner_limited and proof.effort_level == 0
+    assert ReplanRepairer("portfolio", 20).proof(request) is not None
     result = PortfolioPlanner().solve_pddl(task.domain_pddl, task.problem_pddl, 20)
     assert result.status is PlanStatus.UNSOLVABLE and result.effort_level == 0, result.reason
+
+
+class _NoPlanAtAnyLevel:
+    """A planner double with an effort ladder that never finds a plan nor proves anything,
+    recording the levels it was asked for."""
+
+    name, levels = "no-plan", 3
+
+    def __init__(self):
+        self.asked = []
+
+    def settings(self):
+        return {}
+
+    def level_settings(self, level):
+        return {"level": level}
+
+    def solve_level(self, level, domain_text, problem_text, time_limit, epsilon, **_):
+        self.asked.append(level)
+        return _timeout(level)
+
+
+def test_the_proof_cuts_the_ladder_after_level_0():
+    """A lost goal that level 0 neither plans nor proves: relaxed reachability's proof ends
+    the repair before levels 1 and 2 run; without ``prove`` the ladder climbs to its top."""
+    task = task_of("p_island.pddl")
+    props = sum(1 << int(i) for i in np.flatnonzero(task.init_props))
+    request = RepairRequest(task, props, task.init_values.copy(), [], None, 0.0)
+    planner = _NoPlanAtAnyLevel()
+    proof = ReplanRepairer(planner, 20, validate_plans=False).repair(request)
+    assert planner.asked == [0]
+    assert not proof.ok and proof.reason.startswith("no plan exists: "), proof.reason
+    assert proof.planner_result is not None and proof.planner_result.planner == "reachability"
+    assert proof.effort_level == 0 and not proof.planner_limited
+    planner = _NoPlanAtAnyLevel()
+    climbed = ReplanRepairer(planner, 20, validate_plans=False, prove=False).repair(request)
+    assert planner.asked == [0, 1, 2] and climbed.planner_limited
 
 
 def test_a_numeric_dead_end_fails_at_level_0_with_a_proof():

@@ -81,17 +81,29 @@ def escalates(result: PlannerResult) -> bool:
     return result.status is PlanStatus.TIMEOUT and not result.clock_limited
 
 
-def escalate(levels: int, solve_level: Callable[[int], PlannerResult]) -> PlannerResult:
+def escalate(levels: int, solve_level: Callable[[int], PlannerResult],
+             prove: Optional[Callable[[], Optional[PlannerResult]]] = None) -> PlannerResult:
     """``solve_level(0)``, then ``solve_level(1)``, ... while the answer :func:`escalates`,
     up to ``levels - 1``. The answer carries the level that gave it (``effort_level``), the
     time of every level tried, and ``clock_limited`` if any level was; on no plan,
     ``effort_limited`` says that the last level's effort bound was reached (the reason then
-    says so). A level 0 answer is ``solve_level(0)``'s with only its time summed."""
+    says so). A level 0 answer is ``solve_level(0)``'s with only its time summed.
+
+    ``prove``: a cheaper sound test that no plan exists (an UNSOLVABLE result, else None),
+    tried once when level 0 gives neither a plan nor a proof, before the larger levels: the
+    answer is then its proof, at level 0."""
     spent, clock = 0.0, False
     for level in range(max(1, int(levels))):
         result = solve_level(level)
         spent += result.time
         clock |= bool(result.clock_limited)
+        if level == 0 and prove is not None and not result.solved \
+                and result.status is not PlanStatus.UNSOLVABLE:
+            proof = prove()
+            if proof is not None:
+                result = proof
+                spent += proof.time
+                break
         if not escalates(result):
             break
     limited = escalates(result) and not clock

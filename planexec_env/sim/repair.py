@@ -10,7 +10,7 @@ from __future__ import annotations
 import hashlib
 import time
 from dataclasses import dataclass, field, replace
-from typing import List, Optional, Protocol, Sequence, Tuple, Union, cast
+from typing import Callable, List, Optional, Protocol, Sequence, Tuple, Union, cast
 
 import numpy as np
 
@@ -126,9 +126,14 @@ class PlannerRepairer:
         self.epsilon = epsilon
         self.validate_plans = (not checks_own_plans(self.planner)
                                if validate_plans is None else validate_plans)
+        #: ``(domain_text, problem_text)`` of the last planner call, so that a failed repair
+        #: can be rebuilt as its own problem file (``benchmarks/planner_limits.py``)
+        self.last_problem: Optional[Tuple[str, str]] = None
 
     def solve_raw(self, task: Task, domain_text: str, problem_text: str,
-                  max_steps: Optional[int] = None) -> Union[PlannerResult, RepairResult]:
+                  max_steps: Optional[int] = None,
+                  prove: Optional[Callable[[], Optional[PlannerResult]]] = None
+                  ) -> Union[PlannerResult, RepairResult]:
         """The planner's (cached) answer for the texts: a solved PlannerResult as the planner
         wrote it, or a failed RepairResult saying why. ``max_steps``: a longer plan is a
         failed repair (a planner that supports the bound tries its next fallback first).
@@ -136,7 +141,10 @@ class PlannerRepairer:
         A planner with an effort ladder (``levels`` and ``solve_level``: the portfolio) is
         climbed here, one cache entry per level, keyed by that level's settings
         (:meth:`cache_key`): a level 0 answer and its key are those of before the ladder
-        (the cache keeps plans and proofs, not a level's "no plan found")."""
+        (the cache keeps plans and proofs, not a level's "no plan found"). ``prove``: a sound
+        test that no plan exists, tried when level 0 finds no plan, before the larger levels
+        (:func:`~planexec_env.planning.portfolio.escalate`)."""
+        self.last_problem = (domain_text, problem_text)
         solve_level = getattr(self.planner, "solve_level", None)
         levels = int(getattr(self.planner, "levels", 1)) if callable(solve_level) else 1
         extra = {"max_steps": max_steps} if max_steps is not None and getattr(
@@ -156,7 +164,7 @@ class PlannerRepairer:
                 self.cache.put(key, result)
             return result
 
-        result = escalate(levels, at)
+        result = escalate(levels, at, prove)
         plan = cast(TimeTriggeredPlan, result.plan)  # read only when solved: then not None
         if result.solved and max_steps is not None and len(plan.steps) > max_steps:
             return RepairResult(None, f"the planner's plan has {len(plan.steps)} steps, "
@@ -212,9 +220,11 @@ class PlannerRepairer:
         return RepairResult(plan, "", result.time, replace(result, plan=plan))
 
     def solve(self, task: Task, domain_text: str, problem_text: str,
-              max_steps: Optional[int] = None) -> RepairResult:
-        """Plans ``problem_text`` against ``domain_text`` and maps the plan onto the task."""
-        result = self.solve_raw(task, domain_text, problem_text, max_steps)
+              max_steps: Optional[int] = None,
+              prove: Optional[Callable[[], Optional[PlannerResult]]] = None) -> RepairResult:
+        """Plans ``problem_text`` against ``domain_text`` and maps the plan onto the task
+        (``prove``: as :meth:`solve_raw`)."""
+        result = self.solve_raw(task, domain_text, problem_text, max_steps, prove)
         if isinstance(result, RepairResult):
             return result
         # solve_raw returns a PlannerResult only when it is solved: its plan is not None
@@ -234,12 +244,15 @@ class ReplanRepairer(PlannerRepairer):
     solves the problem from the current state, deadlines included; then (``patch``) the rest
     of the plan with single actions deleted or inserted where it stops applying
     (:mod:`planexec_env.sim.patch`: a machine that switched itself on or off), validated the
-    same way; then (``prove``) a failed repair when temporal relaxed reachability proves the
-    goal lost, deadlines kept (:mod:`planexec_env.task.reachability`: a deadline passed or too
-    near, a destination gone); the planner otherwise.
+    same way; then the planner, whose effort ladder stops early (``prove``) with a failed
+    repair when its cheap first level finds no plan and temporal relaxed reachability proves
+    the goal lost, deadlines kept (:mod:`planexec_env.task.reachability`: a deadline passed or
+    too near, a destination gone). The proof comes after the first level because most repairs
+    of the suites have a plan there (a plan found means no proof exists) and the proof costs
+    about as much as the planner's first level.
 
     Args: as :class:`PlannerRepairer`; reuse: try the rest of the current plan first; patch:
-    then try it patched; prove: then try to prove the goal lost.
+    then try it patched; prove: try to prove the goal lost before the ladder's larger levels.
     """
 
     name = "replan"
@@ -265,11 +278,11 @@ class ReplanRepairer(PlannerRepairer):
             patched = self.patch_pending(request, text)
             if patched is not None:
                 return patched
-        if self.prove:
-            proof = self.prove_unreachable(request)
-            if proof is not None:
-                return proof
-        return self.solve(request.task, request.task.domain_pddl, text, request.max_steps)
+        # the proof after the planner's cheap first level (a plan there means none is
+        # possible) and before its larger ones: on the suites most repairs have a plan
+        prove = (lambda: self.proof(request)) if self.prove else None
+        return self.solve(request.task, request.task.domain_pddl, text, request.max_steps,
+                          prove)
 
     def reuse_pending(self, request: RepairRequest, text: str) -> Optional[RepairResult]:
         """The rest of the current plan re-timed from now, if it solves ``text``; else None."""
@@ -302,6 +315,11 @@ class ReplanRepairer(PlannerRepairer):
         return RepairResult(None, f"no plan exists: {why}", elapsed, PlannerResult(
             PlanStatus.UNSOLVABLE, None, "reachability", elapsed, reason=why,
             clock_limited=False))
+
+    def proof(self, request: RepairRequest) -> Optional[PlannerResult]:
+        """:meth:`prove_unreachable`'s proof as an UNSOLVABLE planner result, else None."""
+        proved = self.prove_unreachable(request)
+        return None if proved is None else proved.planner_result
 
     def _sequence_plan(self, request: RepairRequest, text: str, actions: Sequence[int],
                        source: str, reason: str, began: Optional[float] = None
