@@ -223,8 +223,9 @@ class PortfolioPlanner:
                              f"than max_steps={max_steps}")
                 continue
             tried.append(f"{member.name}: {result.status.value} ({result.reason})")
-            if result.status is PlanStatus.UNSOLVABLE:
+            if result.status is PlanStatus.UNSOLVABLE:  # the proof first, then who tried
                 status = PlanStatus.UNSOLVABLE
+                tried = tried[-1:] + [f"before it, {t}" for t in tried[:-1]]
                 break
             if result.status in (PlanStatus.CRASH, PlanStatus.UNSUPPORTED) and \
                     status is PlanStatus.TIMEOUT and member is members[-1]:
