@@ -23,6 +23,12 @@ from .observation import ObservationLayout, build_observation
 
 #: DispatchEnv's ``repair_when`` settings (see its Action Space)
 REPAIR_WHEN = ("always", "needed")
+#: DispatchEnv's ``observation_mode`` settings (see its Observation Space)
+OBSERVATION_MODES = ("dict", "flat")
+#: ``info["replan_causes"]``' keys, always all of them (see DispatchEnv's Info)
+REPLAN_CAUSES = ("action_failed", "temporal_violation", "precondition_false", "no_trigger")
+#: the goal achievement time ``info["gat"]`` shows until the goal is reached
+GAT_UNREACHED = math.inf
 
 @dataclass
 class RewardConfig:
@@ -50,7 +56,8 @@ TaskSource = Tuple[str, str, str]  # (name, domain file, problem file)
 
 
 class SymbolicView:
-    """The symbolic state for scripted policies, as ``info["symbolic"]``.
+    """The symbolic state for scripted policies: :meth:`DispatchEnv.symbolic`, and
+    ``info["symbolic"]`` with ``symbolic_info=True``.
 
     Attributes: ``executor``, ``graph`` (the current PlanGraph), ``belief``, ``world``,
     ``clock``, ``executing`` (running nodes), ``task``. Two views are equal when the
@@ -151,7 +158,22 @@ class DispatchEnv(gym.Env):
     - ``alarms`` (3,): the plan's temporal network is inconsistent; a replanning trigger was
       raised since the plan began; one was raised since the last dispatch.
 
-    With ``max_edges=0`` these keys are left out.
+    With ``max_edges=0`` these keys are left out. Last, as PettingZoo's envs do:
+
+    - ``action_mask`` (max_nodes + 2,): ``Box(0, 1, int8)``, the action mask
+      (:meth:`action_masks`; also ``info["action_mask"]``, as Gymnasium's Taxi gives it).
+
+    A policy that reads keys by name ignores the ones it does not know (the shipped learned
+    models were trained before ``action_mask`` was added: they drop it).
+
+    ``observation_mode="flat"`` makes the observation one ``Box(float32)`` instead:
+    ``gymnasium.spaces.flatten(env.dict_observation_space, dict_obs)``, the Dict's entries
+    each flattened in C order and concatenated in the Dict's key order, which is
+    alphabetical (``action_mask``, ``alarms``, ``beliefs``, ``clock``, ``deadlines``,
+    ``edge_attr``, ``edges``, ``fluents``, ``nodes``, ``owner``, ``rank``; the mask as 0.0/1.0);
+    ``gymnasium.spaces.unflatten(env.dict_observation_space, obs)`` gives the Dict back. The
+    mask stays in ``info["action_mask"]`` and :meth:`action_masks`. The observation space is
+    one object, the same on every access.
 
     ## Rewards
     See :class:`RewardConfig`: + per goal fact achieved, + on success, - per time unit,
@@ -161,13 +183,13 @@ class DispatchEnv(gym.Env):
     ## Episode End
     ``terminated`` when the goal holds and no action is executing (success), or at a dead end:
     the repairer finds no plan (planner effort bound reached at the ladder's last level,
-    planner timeout, unsolvable, crash: the reason is in ``info["failure_reason"]``, and
+    planner timeout, unsolvable, crash: the reason is :attr:`failure_reason`, and
     ``info["planner_limited"]`` is 1 unless a proof or a crash ended it; when nothing can be
     dispatched and nothing is ahead, REPAIR is the only action offered), or the goal is lost:
     in a step in which a deadline (a TIL deleting a fact) passed, or an executing action ended
     or failed after one had passed, while the goal does not hold, :meth:`goal_lost` proves
     from the world's true state (temporal relaxed reachability, optimistic about executing
-    actions and exogenous events, so sound) that no plan reaches the goal; ``failure_reason``
+    actions and exogenous events, so sound) that no plan reaches the goal; :attr:`failure_reason`
     is then ``"goal lost: <goal facts> can no longer be reached: the deadline at <t> passed
     (<the proof>)"`` and the ``dead_end`` reward applies, whether or not the policy ever asks
     for a REPAIR. The check costs about 10 ms as a deadline passes (the proof's strong tests)
@@ -176,24 +198,47 @@ class DispatchEnv(gym.Env):
     ``max_steps`` steps or when the clock passes ``time_limit``.
 
     ## Info
-    ``symbolic`` (a :class:`SymbolicView`: plan graph, belief, world, clock, executing nodes,
-    task and the executor, for scripted policies), ``triggers`` (replanning triggers raised
-    since the plan was installed), ``invalid_action``,
-    ``replans``, ``actions_executed``, ``failures``, ``success``, ``gat`` (goal achievement
-    time), ``failure_reason``, ``replan_causes`` (replans by the trigger raised
-    since the last dispatch: ``action_failed``, ``temporal_violation``, ``precondition_false``,
-    ``no_trigger``), ``clock_limited`` (calls that ended on a wall-clock safety net: planner
-    calls, dispatcher decisions; while it is 0 the episode is a function of the code, task,
-    model, seed and settings alone), ``repair_effort_level`` (int: the highest level of the
-    repair planner's effort ladder a REPAIR of the episode needed, 0 for the cheap first level
-    or no planner call; a REPAIR whose bounded portfolio finds no plan and proves nothing is
-    retried with bounds 4 and 16 times larger before it fails, docs/planners.md),
-    ``planner_limited`` (int: 1 when the episode ended on a REPAIR whose planner stopped on a
-    bound, its last effort level's or the clock's, rather than on a proof that no plan exists;
-    ``failure_reason`` then says "planner effort bound reached at level K" or "planner
-    timeout"; else 0), ``clock``, ``task``. Every entry is deterministic, so seed
-    tests may compare whole infos: wall-clock timings are not in ``info`` but in
-    :meth:`timings`.
+    Numbers only, with the same keys and types at ``reset`` and at every step (vector envs,
+    torchrl, tianshou and Minari stack infos and pickle them between processes):
+
+    - ``action_mask`` (np.int8 array, max_nodes + 2): the action mask, :meth:`action_masks`;
+    - ``triggers`` (int): how many distinct replanning triggers (``action_failed``,
+      ``precondition_false``, ``temporal_violation``) were raised since the plan was
+      installed (:attr:`trigger_names` names them);
+    - ``invalid_action`` (bool): the step's action was masked (a penalised no-op);
+    - ``replans``, ``actions_executed``, ``failures`` (int): REPAIRs, actions started,
+      action failures of the episode;
+    - ``success`` (bool): the goal holds and nothing executes;
+    - ``gat`` (float): the goal achievement time, ``inf`` until the goal is reached (a
+      number that equals itself, so that seed checks may compare whole infos);
+    - ``replan_causes`` (dict of int, always the four keys ``action_failed``,
+      ``temporal_violation``, ``precondition_false``, ``no_trigger``): replans by the
+      strongest trigger raised since the last dispatch (``no_trigger``: a dispatcher that
+      found no way to go on);
+    - ``clock_limited`` (int): calls that ended on a wall-clock safety net (planner calls,
+      dispatcher decisions); while it is 0 the episode is a function of the code, task,
+      model, seed and settings alone;
+    - ``repair_effort_level`` (int): the highest level of the repair planner's effort ladder
+      a REPAIR of the episode needed, 0 for the cheap first level or no planner call (a
+      REPAIR whose bounded portfolio finds no plan and proves nothing is retried with bounds
+      4 and 16 times larger before it fails, docs/planners.md);
+    - ``planner_limited`` (int): 1 when the episode ended on a REPAIR whose planner stopped
+      on a bound, its last effort level's or the clock's, rather than on a proof that no
+      plan exists (:attr:`failure_reason` then says "planner effort bound reached at level
+      K" or "planner timeout"); else 0;
+    - ``clock`` (float): the world's time.
+
+    With ``symbolic_info=True`` (for scripted code and debugging; vectorised envs pickle
+    every info, and the view holds the whole executor) four entries are added:
+    ``symbolic`` (:meth:`symbolic`: a :class:`SymbolicView`), ``task`` (str,
+    :attr:`task_name`), ``failure_reason`` (str or None, :attr:`failure_reason`) and
+    ``trigger_names`` (the sorted list of the triggers ``triggers`` counts,
+    :attr:`trigger_names`). Scripted policies need none of them: they read the env
+    (``env.unwrapped.executor``, :meth:`symbolic`, :attr:`failure_reason`,
+    :attr:`task_name`).
+
+    Every entry is deterministic, so seed tests may compare whole infos: wall-clock timings
+    are not in ``info`` but in :meth:`timings`.
 
     ## Composing a step
     ``step(action)`` is ``before = begin_step()``, ``reward = apply(action)``,
@@ -221,9 +266,10 @@ class DispatchEnv(gym.Env):
     graph keys' rows (None: ``max(128, 2 * most edges of an initial plan)``; 0: no plan graph
     keys, the observation of earlier versions); threshold: the mask's belief
     threshold; reward: a RewardConfig; max_steps, time_limit: truncation; render_mode: "ansi" or
-    "rgb_array"; repair_when: "always" (default) or "needed" (see Action Space); symbolic_info: put
-    the SymbolicView in ``info`` (False for learners: vectorised envs copy or pickle every info, and
-    the view holds the whole executor); dynamic: predicates to keep in the compiled task although no
+    "rgb_array"; repair_when: "always" (default) or "needed" (see Action Space); symbolic_info: add
+    the SymbolicView, the task name, the failure reason and the trigger names to ``info``
+    (default False: see Info); observation_mode: "dict" (default) or "flat" (one float32 Box, see
+    Observation Space); dynamic: predicates to keep in the compiled task although no
     action changes them (faults injected during an episode, e.g. ``machine_broken`` in paper 001's
     experiments); owner_type: the PDDL type whose objects own actions (an action's owner is its
     first argument; the observation's owner one-hot and the multi-agent env's agents), ``robot``
@@ -246,9 +292,10 @@ class DispatchEnv(gym.Env):
                  max_edges: Optional[int] = None, threshold: float = 0.0,
                  reward: Optional[RewardConfig] = None, max_steps: int = 2000,
                  time_limit: float = 5000.0, render_mode: Optional[str] = None,
-                 repair_when: str = "always", symbolic_info: bool = True,
+                 repair_when: str = "always", symbolic_info: bool = False,
                  dynamic: Sequence[str] = (), owner_type: str = "robot",
-                 initial_plans: Optional[Dict[str, str]] = None):
+                 initial_plans: Optional[Dict[str, str]] = None,
+                 observation_mode: str = "dict"):
         if not tasks and generator is None:
             raise ValueError("give tasks=[(name, domain, problem), ...] or a generator")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -266,7 +313,11 @@ class DispatchEnv(gym.Env):
         if repair_when not in REPAIR_WHEN:
             raise ValueError(f"repair_when must be 'always' or 'needed', got {repair_when!r}")
         self.repair_when = repair_when
-        self.symbolic_info = symbolic_info
+        if observation_mode not in OBSERVATION_MODES:
+            raise ValueError(f"observation_mode must be 'dict' or 'flat', got "
+                             f"{observation_mode!r}")
+        self.observation_mode = observation_mode
+        self.symbolic_info = bool(symbolic_info)
         self.threshold = threshold
         self.reward_config = reward or RewardConfig()
         self.max_steps = max_steps
@@ -319,8 +370,16 @@ class DispatchEnv(gym.Env):
         self._blank_mask = np.zeros(self.max_nodes + 2, dtype=np.int8)
         self._blank_mask[self.WAIT] = 1
         self._blank_mask[self.REPAIR] = repair_when == "always"
-        self.observation_space = self.layout.space()
+        #: the Dict observation (``observation_mode="dict"``'s space; in "flat" mode
+        #: ``gymnasium.spaces.unflatten(env.dict_observation_space, obs)`` gives it back)
+        self.dict_observation_space = spaces.Dict({
+            **self.layout.space().spaces,
+            "action_mask": spaces.Box(0, 1, (self.max_nodes + 2,), np.int8)})
+        self.observation_space: spaces.Space = self.dict_observation_space \
+            if observation_mode == "dict" else spaces.flatten_space(self.dict_observation_space)
+        self._flat_keys = tuple(self.dict_observation_space.spaces)  # the flat order
         self.executor: Optional[Executor] = None
+        self.task_name = ""
 
     def layout_kwargs(self) -> dict:
         """The constructor arguments that fix this env's observation and action spaces."""
@@ -589,26 +648,55 @@ class DispatchEnv(gym.Env):
         """Whether the episode has ended (success or dead end); truncation is not counted."""
         return self._terminated
 
-    def observe(self) -> dict:
-        """The observation of the current state (see Observation Space)."""
-        return build_observation(self.layout, self._running, self.current_mask(),
-                                 self._owners, self._schema_ids)
+    def observe(self) -> Union[dict, np.ndarray]:
+        """The observation of the current state (see Observation Space): the Dict, or in
+        ``observation_mode="flat"`` its ``gymnasium.spaces.flatten``."""
+        obs = build_observation(self.layout, self._running, self.current_mask(),
+                                self._owners, self._schema_ids)
+        obs["action_mask"] = self.current_mask().copy()
+        if self.observation_mode == "flat":
+            return flat_observation(self._flat_keys, obs)
+        return obs
 
     def step_info(self) -> dict:
-        """The ``info`` dict of the current state (see Info), as step() returns it."""
+        """The ``info`` dict of the current state (see Info), as step() and reset() return
+        it: numbers only, the same keys every step, unless ``symbolic_info``."""
         ex = self._running
         m = ex.metrics
-        info = {"task": self.task_name, "triggers": sorted(ex.triggers),
-                "invalid_action": self._last_invalid, "replans": m.replans,
-                "actions_executed": m.actions_executed, "failures": m.failures,
-                "success": bool(ex.done), "gat": m.goal_time,
-                "failure_reason": m.failure_reason or self._failure_reason,
-                "replan_causes": dict(m.replan_causes), "clock_limited": m.clock_limited,
-                "repair_effort_level": m.repair_effort_level,
-                "planner_limited": int(self._planner_limited), "clock": ex.now}
+        causes = m.replan_causes
+        info = {"action_mask": self.current_mask().copy(), "triggers": len(ex.triggers),
+                "invalid_action": bool(self._last_invalid), "replans": int(m.replans),
+                "actions_executed": int(m.actions_executed), "failures": int(m.failures),
+                "success": bool(ex.done),
+                "gat": GAT_UNREACHED if m.goal_time is None else float(m.goal_time),
+                "replan_causes": {k: int(causes.get(k, 0)) for k in REPLAN_CAUSES},
+                "clock_limited": int(m.clock_limited),
+                "repair_effort_level": int(m.repair_effort_level),
+                "planner_limited": int(self._planner_limited), "clock": float(ex.now)}
         if self.symbolic_info:
-            info["symbolic"] = SymbolicView(ex)
+            info.update(symbolic=SymbolicView(ex), task=self.task_name,
+                        failure_reason=self.failure_reason, trigger_names=self.trigger_names)
         return info
+
+    def symbolic(self) -> SymbolicView:
+        """The symbolic state for scripted policies (plan graph, belief, world, clock,
+        executing nodes, task, executor): ``info["symbolic"]`` with ``symbolic_info=True``."""
+        return SymbolicView(self._running)
+
+    @property
+    def failure_reason(self) -> Optional[str]:
+        """Why the episode failed or was cut (``"repair failed: ..."``, ``"goal lost: ..."``,
+        ``"time limit"``, ``"step limit"``), None while it has not (see Episode End)."""
+        ex = self.executor
+        if ex is None:
+            return None
+        return ex.metrics.failure_reason or self._failure_reason or None
+
+    @property
+    def trigger_names(self) -> List[str]:
+        """The replanning triggers raised since the plan was installed, sorted (a new list;
+        ``info["triggers"]`` counts them)."""
+        return [] if self.executor is None else sorted(self.executor.triggers)
 
     def action_masks(self) -> np.ndarray:
         """np.int8 over the action space (see the class docstring's Action Space); a copy."""
@@ -719,6 +807,12 @@ def checked_action(action, space: spaces.Discrete) -> int:
                          f"integer in 0..{int(space.n) - 1} (a node, WAIT = {int(space.n) - 2},"
                          f" REPAIR = {int(space.n) - 1})")
     return int(action)
+
+
+def flat_observation(keys: Sequence[str], obs: dict) -> np.ndarray:
+    """``gymnasium.spaces.flatten(space, obs)`` of a Dict of Boxes whose key order is
+    ``keys``, as one float32 vector (a fifth of flatten's time: one concatenation)."""
+    return np.concatenate([obs[k].ravel() for k in keys], dtype=np.float32)
 
 
 def _plan_of(result: PlannerResult) -> TimeTriggeredPlan:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Dict, List, Optional, Sequence, Union
+from typing import Dict, List, Optional, Sequence, Union, cast
 
 import numpy as np
 from gymnasium import spaces
@@ -10,7 +10,7 @@ from pettingzoo import ParallelEnv
 
 from . import DELIVERY_ID, DISPATCH_ID, pettingzoo_name
 from .delivery import delivery_kwargs
-from .dispatch import DispatchEnv, checked_action
+from .dispatch import OBSERVATION_MODES, DispatchEnv, checked_action, flat_observation
 
 
 class DispatchParallelEnv(ParallelEnv):
@@ -31,16 +31,32 @@ class DispatchParallelEnv(ParallelEnv):
     Joint actions are carried out in one step in a fixed order: dispatches first, by agent in
     ``possible_agents`` order; a dispatch that an earlier dispatch of the same step made
     invalid (two agents dispatching interfering nodes, or the same node) is dropped without
-    penalty and reported in ``info["conflict"]``. Then, if any agent asked REPAIR, one repair.
+    penalty and counted in the agent's ``info["conflict"]``. Then, if any agent asked REPAIR,
+    one repair.
     Then, if nobody dispatched or repaired and some agent asked WAIT, the world advances to its
     next event.
 
     ## Observation Space (per agent)
     ``{"observation": Dict, "action_mask": Box(0, 1, (max_nodes + 2,), int8)}``; the
-    observation is the single-agent Dict (nodes, beliefs, fluents, clock, deadlines, and with
-    ``max_edges > 0`` the plan graph's edges, edge_attr, owner, rank and alarms) plus ``owned``
-    (max_nodes,) marking the agent's own nodes and ``agent`` (one-hot over
+    observation is the single-agent Dict but its ``action_mask`` (nodes, beliefs, fluents,
+    clock, deadlines, and with ``max_edges > 0`` the plan graph's edges, edge_attr, owner,
+    rank and alarms: the agent's own mask is beside it, not a second one nested inside) plus
+    ``owned`` (max_nodes,) marking the agent's own nodes and ``agent`` (one-hot over
     ``possible_agents``). The same space object is returned on every call.
+
+    ``observation_mode="flat"``: each agent's observation is one ``Box(float32)``,
+    ``gymnasium.spaces.flatten(env.dict_observation_space, dict_obs)`` (the agent's mask as
+    0.0/1.0 first, ``action_mask`` sorting before ``observation``, then the observation's
+    keys in alphabetical order, each flattened in C order), so that SuperSuit's observation
+    wrappers and ``pettingzoo_env_to_vec_env_v1`` apply; the mask is then in
+    ``info[agent]["action_mask"]`` and :meth:`action_mask`.
+
+    ## Info (per agent)
+    :class:`DispatchEnv`'s Info (numbers only, the same keys from ``reset`` on), with the
+    agent's own ``action_mask`` and ``invalid_action``, and ``conflict`` (int: 1 when the
+    agent's dispatch was dropped because an earlier dispatch of the step made it invalid,
+    else 0). With ``symbolic_info=True``, DispatchEnv's symbolic entries and
+    ``conflict_action`` (the dropped dispatch's ground action, str, or None).
 
     ## Rewards
     The team reward of :class:`DispatchEnv`'s reward for the joint step, to every agent, plus
@@ -52,7 +68,9 @@ class DispatchParallelEnv(ParallelEnv):
 
     ## Arguments
     Those of :class:`DispatchEnv`; its ``owner_type`` (``"robot"`` by default) is the PDDL
-    type whose objects are the agents. :attr:`dispatch_env` is the DispatchEnv it drives.
+    type whose objects are the agents; ``observation_mode`` ("dict" or "flat") is the
+    agents' (the shared DispatchEnv observes Dicts). :attr:`dispatch_env` is the DispatchEnv
+    it drives.
 
     ``metadata["name"]`` is ``planexec_Dispatch-v0``: the multi-agent view of
     ``planexec/Dispatch-v0``, with an underscore for the slash since PettingZoo uses the
@@ -62,7 +80,12 @@ class DispatchParallelEnv(ParallelEnv):
     metadata = {"render_modes": ["ansi", "rgb_array"], "name": pettingzoo_name(DISPATCH_ID),
                 "is_parallelizable": True}
 
-    def __init__(self, *args, **kwargs):
+    def __init__(self, *args, observation_mode: str = "dict", **kwargs):
+        if observation_mode not in OBSERVATION_MODES:
+            raise ValueError(f"observation_mode must be 'dict' or 'flat', got "
+                             f"{observation_mode!r}")
+        self.observation_mode = observation_mode
+        # the shared env observes Dicts; the agents' observations are built from them
         self._env = DispatchEnv(*args, **kwargs)
         owner_type = self._env.owner_type
         self.render_mode = self._env.render_mode
@@ -74,15 +97,23 @@ class DispatchParallelEnv(ParallelEnv):
             self.possible_agents = [f"robot_{i}" for i in range(self._env.layout.robots)]
         self.agents: List[str] = []
         n = self._env.max_nodes
-        inner = dict(self._env.observation_space.spaces)
+        shared = self._env.layout.space().spaces  # the single-agent Dict but its mask
+        inner = dict(shared)
         inner["owned"] = spaces.Box(0.0, 1.0, (n,), np.float32)
         inner["agent"] = spaces.Box(0.0, 1.0, (len(self.possible_agents),), np.float32)
-        self._obs_space = spaces.Dict({
+        #: an agent's Dict observation (``observation_mode="dict"``'s space; in "flat" mode
+        #: ``gymnasium.spaces.unflatten(env.dict_observation_space, obs)`` gives it back)
+        self.dict_observation_space = spaces.Dict({
             "observation": spaces.Dict(inner),
             "action_mask": spaces.Box(0, 1, (n + 2,), np.int8)})
+        self._obs_space: spaces.Space = self.dict_observation_space
+        if observation_mode == "flat":
+            self._obs_space = spaces.flatten_space(self.dict_observation_space)
+        self._flat_keys = tuple(self.dict_observation_space["observation"].spaces)
         self._obs_spaces = {a: self._obs_space for a in self.possible_agents}
         self._act_spaces = {a: spaces.Discrete(n + 2) for a in self.possible_agents}
-        size = sum(int(np.prod(s.shape)) for s in self._env.observation_space.spaces.values())
+        self._state_keys = tuple(shared)
+        size = sum(int(np.prod(s.shape)) for s in shared.values())
         self.state_space = spaces.Box(-10.0, 10.0, (size,), np.float32)
         self.WAIT, self.REPAIR = self._env.WAIT, self._env.REPAIR
 
@@ -114,7 +145,7 @@ class DispatchParallelEnv(ParallelEnv):
         _, info = self._env.reset(seed=seed, options=options)
         self.agents = list(self.possible_agents)
         self._set_owners(self._owner_vector())
-        return self._observations(), {a: self._agent_info(info, a, False, False)
+        return self._observations(), {a: self._agent_info(info, a, False, None)
                                       for a in self.agents}
 
     def step(self, actions: Dict[str, int]):
@@ -123,7 +154,7 @@ class DispatchParallelEnv(ParallelEnv):
             raise RuntimeError("step() after the episode ended: call reset()")
         before = env.begin_step()
         penalties = {a: 0.0 for a in self.agents}
-        conflicts = {a: False for a in self.agents}
+        conflicts: Dict[str, Optional[int]] = {a: None for a in self.agents}
         invalid = {a: False for a in self.agents}
         team = 0.0
         acted = False
@@ -138,7 +169,7 @@ class DispatchParallelEnv(ParallelEnv):
                 continue
             if not env.current_mask()[action]:
                 if self._was_valid_at_start(action):
-                    conflicts[agent] = True
+                    conflicts[agent] = action
                 else:
                     invalid[agent] = True
                     penalties[agent] -= env.reward_config.invalid
@@ -165,7 +196,18 @@ class DispatchParallelEnv(ParallelEnv):
 
     def state(self) -> np.ndarray:
         obs = self._env.observe()
-        return np.concatenate([np.asarray(v, dtype=np.float32).ravel() for v in obs.values()])
+        return np.concatenate([np.asarray(obs[k], dtype=np.float32).ravel()
+                               for k in self._state_keys])
+
+    def action_mask(self, agent: str) -> np.ndarray:
+        """The agent's action mask in the current state (np.int8, 1 = allowed; a copy): the
+        observation's ``action_mask`` in "dict" mode, ``info["action_mask"]`` in both."""
+        return self._agent_mask(agent, self._env.current_mask())
+
+    def action_masks(self) -> Dict[str, np.ndarray]:
+        """:meth:`action_mask` of every live agent."""
+        mask = self._env.current_mask()
+        return {a: self._agent_mask(a, mask) for a in self.agents}
 
     def render(self):
         return self._env.render()
@@ -210,10 +252,12 @@ class DispatchParallelEnv(ParallelEnv):
 
     def _observations(self) -> dict:
         env = self._env
-        shared = env.observe()
+        shared = cast(dict, env.observe())  # the shared env observes Dicts
+        del shared["action_mask"]  # each agent has its own, beside its observation
         mask = env.current_mask()  # cached per state and read-only: safe to keep
         self._mask_at_start = mask
-        out = {}
+        flat = self.observation_mode == "flat"
+        out: Dict[str, Union[dict, np.ndarray]] = {}
         for agent in self.agents:
             i = self._agent_index(agent)
             inner = dict(shared)
@@ -221,11 +265,22 @@ class DispatchParallelEnv(ParallelEnv):
             one_hot = np.zeros(len(self.possible_agents), dtype=np.float32)
             one_hot[i] = 1.0
             inner["agent"] = one_hot
-            out[agent] = {"observation": inner, "action_mask": self._agent_mask(agent, mask)}
+            agent_mask = self._agent_mask(agent, mask)
+            if flat:  # spaces.flatten of the Dict: the mask first ("action_mask" sorts first)
+                out[agent] = np.concatenate([agent_mask.astype(np.float32),
+                                             flat_observation(self._flat_keys, inner)])
+            else:
+                out[agent] = {"observation": inner, "action_mask": agent_mask}
         return out
 
-    def _agent_info(self, info: dict, agent: str, invalid: bool, conflict: bool) -> dict:
-        return {**info, "invalid_action": invalid, "conflict": conflict}
+    def _agent_info(self, info: dict, agent: str, invalid: bool,
+                    conflict: Optional[int]) -> dict:
+        out = {**info, "action_mask": self._agent_mask(agent, self._env.current_mask()),
+               "invalid_action": invalid, "conflict": int(conflict is not None)}
+        if self._env.symbolic_info:
+            out["conflict_action"] = None if conflict is None else \
+                self._env.task.actions[int(self._env.executor.graph.actions[conflict])].name
+        return out
 
 
 class DeliveryParallelEnv(DispatchParallelEnv):
