@@ -58,7 +58,7 @@ class MaxProbabilityPolicy:
 
     def act(self, obs, info: dict) -> int:
         env = self.env
-        ex = info["symbolic"].executor
+        ex = env.executor  # the state comes from the env, not from info
         # an executed time that broke the plan's constraints leaves no order to follow (a
         # failed action is not a reason by itself: its nodes are pending again, and an order
         # that retries it may still be the best)
@@ -99,8 +99,8 @@ class PlanOrderPolicy:
         pass
 
     def act(self, obs, info: dict) -> int:
-        ex = info["symbolic"].executor
-        if info["triggers"]:
+        ex = self.env.executor  # the state comes from the env, not from info
+        if ex.triggers:  # a replanning trigger since the plan was installed
             return self.env.REPAIR
         return self.next_plan_action(self.env, ex)
 

@@ -34,14 +34,14 @@ class _Floor:
     def reset(self) -> None:
         pass
 
-    def _repair_now(self, info: dict, mask: np.ndarray) -> bool:
-        return self.repair_on_trigger and bool(info.get("triggers")) and bool(
+    def _repair_now(self, mask: np.ndarray) -> bool:
+        return self.repair_on_trigger and bool(self.env.executor.triggers) and bool(
             mask[self.env.REPAIR])
 
     def act(self, obs, info: dict) -> int:
         env = self.env
         mask = env.action_masks()
-        if self._repair_now(info, mask):
+        if self._repair_now(mask):
             return env.REPAIR
         nodes = np.flatnonzero(mask[:env.WAIT])
         choice = self.choose(nodes, bool(mask[env.WAIT]))
@@ -57,8 +57,9 @@ class GreedyPolicy(_Floor):
     """``greedy``, a floor (not in any paper): the first dispatchable node in plan order.
 
     The lowest node index the mask allows (the plan graph numbers its nodes in the plan's
-    order), else WAIT; REPAIR when ``info["triggers"]`` is non-empty (a replanning trigger
-    since the plan was installed) and the mask allows it, or when nothing else is valid.
+    order), else WAIT; REPAIR when a replanning trigger was raised since the plan was installed
+    (``info["triggers"] > 0``; the policy reads the env's executor) and the mask allows it, or
+    when nothing else is valid.
 
     Args:
         env: the DispatchEnv (a wrapped env is unwrapped by ``baselines.make``).
@@ -77,8 +78,8 @@ class GreedyPolicy(_Floor):
 class RandomPolicy(_Floor):
     """``random``, a floor (not in any paper): uniform over the valid dispatches and WAIT.
 
-    REPAIR when ``info["triggers"]`` is non-empty and the mask allows it, or when nothing
-    else is valid.
+    REPAIR when a replanning trigger was raised since the plan was installed and the mask
+    allows it, or when nothing else is valid.
 
     Its draws come from its own ``numpy.random.Generator``, never from the env's
     ``np_random`` (drawing from that would change the world's draws, and policies would no
@@ -117,7 +118,7 @@ class RandomPolicy(_Floor):
         """The seed of the current episode's draws: ``(seed, env seed, task name)``."""
         env_seed = int(self.env.np_random_seed)
         env_seed = env_seed if env_seed >= 0 else (1 << 64) - env_seed  # SeedSequence: >= 0
-        task = zlib.crc32(str(getattr(self.env, "task_name", "")).encode())
+        task = zlib.crc32(str(self.env.task_name).encode())
         return np.random.SeedSequence([self.seed & (1 << 64) - 1, env_seed, task])
 
     def choose(self, nodes: np.ndarray, wait: bool) -> Optional[int]:

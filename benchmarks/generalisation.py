@@ -80,7 +80,7 @@ def main() -> None:
                   schemas=learned.env_kwargs["schemas"])
     ro_env = DispatchEnv(tasks, **common)
     # the model's kind of env and settings; the spaces sized to the larger tasks
-    learned_env = learned.make_env(tasks, layout=False, symbolic_info=False, **common)
+    learned_env = learned.make_env(tasks, layout=False, **common)
     learned.fit(learned_env)  # the same weights on the larger layout
     ro = baselines.make("ro", ro_env)
     rows = {}

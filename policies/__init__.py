@@ -1,9 +1,11 @@
 """What the evaluation runner calls on a policy: ``reset()`` before each episode and
 ``act(obs, info) -> action`` each step, acting only through ``env.step``.
 
-Scripted baselines read ``info["symbolic"]`` (plan graph, belief, executor); learned policies
-read ``obs``. A policy that serves every agent of a :class:`DispatchParallelEnv` at once (a
-parameter-shared multi-agent model) is a :class:`ParallelPolicy`. A policy loaded from a file
+Scripted baselines read the env they are bound to (its executor: plan graph, belief, world;
+``env.symbolic()`` is the same as a view), never ``info``, so they work with the default
+``symbolic_info=False``; learned policies read ``obs``. A policy that serves every agent of a
+:class:`DispatchParallelEnv` at once (a parameter-shared multi-agent model) is a
+:class:`ParallelPolicy`. A policy loaded from a file
 (:func:`load`) is a :class:`LoadedPolicy`: it says which env it needs and is bound to one.
 """
 

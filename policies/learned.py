@@ -102,7 +102,8 @@ class LearnedPolicy:
             raise ValueError(f"a {kind} model ({self.path or 'in memory'}) runs in a "
                              f"{wanted}, not in {type(env).__name__}")
         if not is_parallel:
-            return env.observation_space, env.action_space
+            return model_view(env.observation_space, self.model.observation_space), \
+                env.action_space
         agent = env.possible_agents[0]
         return env.observation_space(agent)["observation"], env.action_space(agent)
 
@@ -115,6 +116,9 @@ class LearnedPolicy:
         if self.multi_agent:  # a shared per-agent model driving the single-agent env
             raise ValueError("a multi-agent model acts through act_parallel")
         mask = self.env.action_masks().astype(bool)
+        keys = self.model.observation_space.spaces
+        if isinstance(obs, dict) and len(obs) != len(keys):  # a model without the mask key
+            obs = {k: obs[k] for k in keys}
         action, _ = self.model.predict(obs, action_masks=mask, deterministic=True)
         return int(action)
 
@@ -135,6 +139,18 @@ class LearnedPolicy:
             chosen, _ = self.model.predict(batch, action_masks=masks, deterministic=True)
             actions.update({a: int(c) for a, c in zip(asking, chosen)})
         return {agent: actions[agent] for agent in observations}
+
+
+def model_view(env_space, model_space):
+    """The part of a single-agent env's Dict observation space a model reads: all of it, or,
+    for a model saved before the observation had an ``action_mask`` key (the shipped ones),
+    all of it but that key (the node features hold the mask too)."""
+    from gymnasium import spaces
+
+    if isinstance(env_space, spaces.Dict) and isinstance(model_space, spaces.Dict) and \
+            "action_mask" in env_space.spaces and "action_mask" not in model_space.spaces:
+        return spaces.Dict({k: s for k, s in env_space.spaces.items() if k != "action_mask"})
+    return env_space
 
 
 def model_file(path: Union[str, Path]) -> Path:

@@ -49,7 +49,8 @@ def test_rp_replans_when_the_machine_is_already_on():
     info = run(env, baselines.make("rp", env))
     assert info["success"] and info["replans"] >= 1
     # switch_on's (not (machine_on m0)) is false when it is due: trigger (2), nothing else
-    assert info["replan_causes"] == {"precondition_false": info["replans"]}
+    assert info["replan_causes"] == {"action_failed": 0, "temporal_violation": 0,
+                                    "precondition_false": info["replans"], "no_trigger": 0}
 
 
 def test_unknown_baseline():
@@ -92,7 +93,7 @@ def test_ro_retries_failed_actions_while_rp_replans_on_each_failure():
                     assert 1 <= info["replans"] <= info["failures"]
                 else:
                     assert info["replans"] == 0
-                assert set(info["replan_causes"]) <= {"action_failed"}
+                assert info["replan_causes"]["action_failed"] == info["replans"]
     assert failures["ro"] > 0 and failures["rp"] > 0  # the scenario did exercise failures
 
 

@@ -9,6 +9,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from gymnasium.utils.env_checker import data_equivalence
+
 import planexec_env  # noqa: F401  (registers the ids)
 from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE
 from planexec_env.envs import make_dispatch_env
@@ -94,7 +96,7 @@ def test_machine_switched_on_by_an_event_allows_load_before_switch_on():
         if m[load] and ex.status[switch] == 0:
             seen = True
             assert not m[switch]  # its condition (not (machine_on m0)) is believed false
-            assert "precondition_false" in env.step_info()["triggers"]
+            assert "precondition_false" in env.trigger_names
             break
         nodes = [n for n in np.flatnonzero(m[:env.WAIT]) if n != load]
         env.step(int(nodes[0]) if nodes else env.WAIT)
@@ -113,9 +115,9 @@ def test_action_failure_trigger():
     env.reset(seed=0)
     for _ in range(20):
         obs, reward, terminated, truncated, info = env.step(first_valid_policy(env))
-        if "action_failed" in info["triggers"]:
+        if "action_failed" in env.trigger_names:
             break
-    assert "action_failed" in info["triggers"] and info["failures"] >= 1
+    assert "action_failed" in env.trigger_names and info["failures"] >= 1
     assert reward < 0
     # a failed move leaves the robot where it was
     world = env.executor.world
@@ -131,7 +133,7 @@ def test_a_failed_action_returns_to_pending_and_may_be_retried():
     node = int(np.flatnonzero(env.action_masks()[:env.WAIT])[0])
     assert env.task.actions[int(ex.graph.actions[node])].schema == "goto_waypoint"
     obs, reward, terminated, truncated, info = env.step(node)
-    while "action_failed" not in info["triggers"]:
+    while "action_failed" not in env.trigger_names:
         obs, reward, terminated, truncated, info = env.step(env.WAIT)
     end = int(ex.graph.partner[node])
     assert ex.status[node] == ex.status[end] == 0 and node not in ex.executed
@@ -154,7 +156,7 @@ def test_temporal_violation_trigger(deadline_example):
     triggered = False
     for _ in range(100):
         obs, reward, terminated, truncated, info = env.step(first_valid_policy(env))
-        if "temporal_violation" in info["triggers"]:
+        if "temporal_violation" in env.trigger_names:
             triggered = True
             break
         if terminated or truncated:
@@ -171,13 +173,13 @@ def test_repair_timeout_ends_the_episode_with_a_reason(deadline_example):
     env.reset(seed=0)
     for _ in range(100):
         obs, reward, terminated, truncated, info = env.step(first_valid_policy(env))
-        if "temporal_violation" in info["triggers"]:
+        if "temporal_violation" in env.trigger_names:
             break
     began = time.perf_counter()
     obs, reward, terminated, truncated, info = env.step(env.REPAIR)
     assert time.perf_counter() - began < 1.0 + 2.0 + 60  # limit + grace + finishing actions
     assert terminated and not info["success"]
-    assert info["failure_reason"].startswith("repair failed")
+    assert env.failure_reason.startswith("repair failed")
     assert env.action_masks()[:env.WAIT].sum() == 0
 
 
@@ -200,9 +202,9 @@ def rollout(env, seed, steps=60):
         m = env.action_masks()
         # WAIT is offered exactly when there is something to wait for
         assert m.any() and m[env.WAIT] == (env.executor.next_decision_time() < float("inf"))
-        for value in obs.values():
+        for key, value in obs.items():
             assert np.isfinite(value).all()
-            assert value.dtype == np.float32
+            assert value.dtype == (np.int8 if key == "action_mask" else np.float32)
         valid = np.flatnonzero(m[:env.REPAIR])  # WAIT is masked when nothing is ahead
         a = int(rng.choice(valid)) if len(valid) else env.REPAIR
         if info["triggers"]:
@@ -232,17 +234,23 @@ def test_render_modes():
     assert image.std() > 0
 
 
+def task_drawn(env, seed):
+    """The task a reset with ``seed`` draws."""
+    env.reset(seed=seed)
+    return env.task_name
+
+
 def test_generator_mode_draws_new_problems_from_np_random():
     env = gym.make("planexec/Delivery-v0", generator={"machines": 3, "locations": 4,
                                                       "orders": 2}, max_nodes=128).unwrapped
-    names = {env.reset(seed=seed)[1]["task"] for seed in (3, 4)}
+    names = {task_drawn(env, seed) for seed in (3, 4)}
     assert len(names) == 2
-    assert env.reset(seed=3)[1]["task"] == env.reset(seed=3)[1]["task"]
+    assert task_drawn(env, 3) == task_drawn(env, 3)
 
 
 def test_suite_task_by_name():
-    env = gym.make("planexec/Delivery-v0", task="delivery_05").unwrapped
-    assert env.reset(seed=0)[1]["task"] == "delivery_05"
+    env = gym.make("planexec/Delivery-v0", task="delivery_05", symbolic_info=True).unwrapped
+    assert env.reset(seed=0)[1]["task"] == env.task_name == "delivery_05"
     with pytest.raises(ValueError, match="unknown task"):
         env.reset(options={"task": "nope"})
 
@@ -264,7 +272,7 @@ def test_repaired_plan_larger_than_max_nodes_ends_the_episode():
     env = running_env(repairer=Padding(), max_nodes=nodes_before + 5)
     env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(env.REPAIR)
-    assert terminated and "max_nodes" in info["failure_reason"]
+    assert terminated and "max_nodes" in env.failure_reason
     assert env.observation_space.contains(obs)
 
 
@@ -282,7 +290,7 @@ def test_repair_when_needed_masks_repair_until_a_trigger():
     assert info["invalid_action"] and info["replans"] == 0 and reward < 0
     node = int(np.flatnonzero(env.action_masks()[:env.WAIT])[0])
     obs, _, _, _, info = env.step(node)
-    while "action_failed" not in info["triggers"]:
+    while "action_failed" not in env.trigger_names:
         obs, _, _, _, info = env.step(env.WAIT)
     assert env.action_masks()[env.REPAIR] == 1  # a trigger since the last dispatch
     env.step(node)  # dispatching again: the trigger is no longer recent
@@ -406,7 +414,7 @@ def test_ids_register_classes_and_keep_the_passive_env_checker():
     assert env.spec.id == "planexec/Delivery-v0" and env.spec.kwargs == {"task": "delivery_00"}
     assert PassiveEnvChecker in _wrapper_types(env)
     obs, info = env.reset(seed=0)  # the passive checker checks the first reset and step
-    assert info["task"] == "delivery_00"
+    assert env.unwrapped.task_name == "delivery_00" and "task" not in info
     env.step(first_valid_policy(env.unwrapped))
     clone = pickle.loads(pickle.dumps(env))
     assert clone.spec == env.spec and type(clone.unwrapped) is DeliveryEnv
@@ -428,7 +436,7 @@ def test_step_is_composed_of_the_public_step_api():
         assert not b.current_mask().flags.writeable
         r2, t2, tr2 = b.end_step(before, b.apply(action))
         assert (reward, terminated, truncated) == (r2, t2, tr2) and b.terminated == t2
-        assert info == b.step_info()
+        assert data_equivalence(info, b.step_info(), exact=True)
         for key, value in obs.items():
             np.testing.assert_array_equal(value, b.observe()[key])
         if terminated or truncated:

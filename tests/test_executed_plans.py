@@ -62,13 +62,13 @@ def problems(env: DispatchEnv, info: dict, replans: int = 0) -> List[str]:
     count other than ``replans``, a trigger, an executed timeline that does not validate."""
     out = []
     if not info["success"]:
-        out.append(f"no success ({info['failure_reason'] or 'truncated'}, "
+        out.append(f"no success ({env.failure_reason or 'truncated'}, "
                    f"clock {info['clock']:g})")
     if info["replans"] != replans:
         out.append(f"{info['replans']} replans (expected {replans}): "
                    f"{info['replan_causes']}")
     if info["triggers"]:
-        out.append(f"triggers {info['triggers']}")
+        out.append(f"triggers {env.trigger_names}")
     check = validate_executed(env.executor)
     if not check:
         out.append(f"executed timeline invalid: {check.reason}")
@@ -179,7 +179,7 @@ def test_macro_repair_cannot_express_required_concurrency(name):
     env.step(first)
     _, _, terminated, _, info = env.step(env.REPAIR)
     assert terminated and not info["success"]
-    assert info["failure_reason"].startswith("repair failed")
+    assert env.failure_reason.startswith("repair failed")
 
 
 def test_repair_tree_repairs_mid_episode_and_rp_reaches_the_goal():
@@ -193,7 +193,7 @@ def test_repair_tree_repairs_mid_episode_and_rp_reaches_the_goal():
     obs, info = env.reset(seed=0)
     obs, _, _, _, info = env.step(policy.act(obs, info))
     obs, _, terminated, _, info = env.step(env.REPAIR)
-    assert not terminated, info["failure_reason"]
+    assert not terminated, env.failure_reason
     found = repaired_plan_problems(*repairer.calls[0])
     found += problems(env, play(env, policy, obs, info), replans=1)
     assert not found, "; ".join(found)

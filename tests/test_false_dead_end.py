@@ -155,8 +155,8 @@ def test_env_reports_the_effort_level(seed, success, level):
     while not done:
         obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
         done = terminated or truncated
-    assert info["success"] is success, info["failure_reason"]
+    assert info["success"] is success, env.unwrapped.failure_reason
     assert info["repair_effort_level"] == level and type(info["repair_effort_level"]) is int
     assert info["planner_limited"] == 0 and type(info["planner_limited"]) is int
     if not success:
-        assert info["failure_reason"].startswith("repair failed: no plan exists: ")
+        assert env.unwrapped.failure_reason.startswith("repair failed: no plan exists: ")

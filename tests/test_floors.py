@@ -57,7 +57,7 @@ def test_floors_never_choose_a_masked_out_action(name, repair_when, noisy_env):
     try:
         for seed in range(3):
             info, _ = run(noisy_env, baselines.make(name, noisy_env), seed=seed)
-            assert info["success"] or info["failure_reason"]
+            assert info["success"] or noisy_env.failure_reason
     finally:
         noisy_env.repair_when = "always"
 
@@ -140,7 +140,7 @@ def repairs_after_failures(name):
     for seed in range(3):
         info, _ = run(env, policy, seed=seed)
         assert info["success"]
-        assert set(info["replan_causes"]) <= {"action_failed"}
+        assert info["replan_causes"]["action_failed"] == info["replans"]
     assert results
     return env.repairer, results
 

@@ -51,12 +51,13 @@ class LateNeverRepairing(GreedyPolicy):
         return super().act(obs, info)
 
 
-def assert_goal_lost(info, reason_has=("(order_delivered wp1)", "the deadline at 111 passed")):
+def assert_goal_lost(info, reason,
+                     reason_has=("(order_delivered wp1)", "the deadline at 111 passed")):
     assert not info["success"]
     assert 111 <= info["clock"] <= 114, info["clock"]
-    assert info["failure_reason"].startswith("goal lost: ")
+    assert reason.startswith("goal lost: ")
     for part in reason_has:
-        assert part in info["failure_reason"], info["failure_reason"]
+        assert part in reason, reason
 
 
 @pytest.mark.parametrize("stochastic", [None, STOCHASTIC])
@@ -72,9 +73,9 @@ def test_a_policy_that_never_repairs_ends_when_the_deadline_passes(tight, stocha
             if terminated or truncated:
                 break
         assert terminated and not truncated
-        assert_goal_lost(info)
+        assert_goal_lost(info, env.failure_reason)
         assert reward <= -env.reward_config.dead_end
-        assert env.executor.metrics.failure_reason == info["failure_reason"]
+        assert env.executor.metrics.failure_reason == env.failure_reason
         assert env.action_masks()[env.REPAIR] and env.terminated   # as any dead end
 
 
@@ -96,7 +97,7 @@ def test_the_parallel_env_ends_as_well(tight):
         assert env.REPAIR not in actions.values()
         obs, rewards, terms, truncs, infos = env.step(actions)
     assert all(terms.values()) and not any(truncs.values())
-    assert_goal_lost(infos["r0"])
+    assert_goal_lost(infos["r0"], env.failure_reason)
 
 
 def test_the_proof_counts_what_executing_actions_will_add(tight):
@@ -194,9 +195,9 @@ def test_ro_still_succeeds_with_the_same_gat_when_a_deadline_passes(name, tmp_pa
 
         for seed in SEEDS:
             off, _ = run(seed, check=False)
-            assert off["success"], off["failure_reason"]   # the scenario can succeed
+            assert off["success"], env.failure_reason   # the scenario can succeed
             info, terminated = run(seed, check=True)
-            assert info["success"] and terminated, info["failure_reason"]
+            assert info["success"] and terminated, env.failure_reason
             assert info["gat"] == pytest.approx(off["gat"])
             if (name, world) in BEFORE:
                 assert info["gat"] == pytest.approx(BEFORE[name, world][seed])

@@ -276,7 +276,7 @@ def test_delivery_env_repairs_from_the_tree_without_replanning():
         obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
         if terminated or truncated:
             break
-    assert info["success"], info["failure_reason"]
+    assert info["success"], env.failure_reason
     assert info["replans"] >= 1 and repairer.last["method"] == "tree"
     names = [env.task.actions[e.action].schema for e in env.executor.events
              if e.kind == "start"]

@@ -170,7 +170,7 @@ def _replan_midway(wait: bool, at: float = 4.0):
 @pytest.mark.parametrize("wait", [False, True])
 def test_executor_starts_the_new_plan_while_old_actions_run(wait):
     info, ex, (t, running) = _replan_midway(wait)
-    assert info["success"], info["failure_reason"]
+    assert info["success"], ex.metrics.failure_reason
     assert info["failures"] == 0 and info["replans"] == 1
     assert running, "the first gotos should still be executing at the replan"
     ends = {e.action: e.time for e in ex.events if e.kind == "end"}

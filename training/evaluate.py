@@ -212,7 +212,8 @@ def check_policy_name(name: str) -> None:
 
 @dataclass
 class Episode:
-    """What :func:`play_episode` saw: the last info (the team's, for a parallel env)."""
+    """What :func:`play_episode` saw: the last info (the team's, for a parallel env), and
+    what the env says beside it (``info`` holds numbers only)."""
 
     steps: int
     policy_seconds: float
@@ -220,6 +221,7 @@ class Episode:
     truncated: bool
     invalid: int  # steps (agent steps, in a parallel env) whose action the mask did not allow
     planner_seconds: float = 0.0  # the repairer's wall-clock time (env.timings())
+    failure_reason: Optional[str] = None  # the env's failure_reason at the episode's end
 
 
 def play_episode(policy, env, task: str, seed: int) -> Episode:
@@ -239,7 +241,7 @@ def play_episode(policy, env, task: str, seed: int) -> Episode:
             invalid += sum(bool(i.get("invalid_action")) for i in infos.values())
             steps += 1
         return Episode(steps, thinking, info, bool(truncs and all(truncs.values())), invalid,
-                       env.unwrapped.timings()["repair_time"])
+                       env.unwrapped.timings()["repair_time"], env.unwrapped.failure_reason)
     obs, info = env.reset(seed=seed, options={"task": task})
     while True:
         t0 = time.perf_counter()
@@ -250,7 +252,13 @@ def play_episode(policy, env, task: str, seed: int) -> Episode:
         steps += 1
         if terminated or truncated:
             return Episode(steps, thinking, info, truncated, invalid,
-                           env.unwrapped.timings()["repair_time"])
+                           env.unwrapped.timings()["repair_time"], env.unwrapped.failure_reason)
+
+
+def causes_text(replan_causes: Dict[str, int]) -> str:
+    """A row's ``replan_causes``: JSON of the causes that happened (info holds all four
+    keys, zeros included; rows keep the ones with a count)."""
+    return json.dumps({k: int(v) for k, v in replan_causes.items() if v}, sort_keys=True)
 
 
 class EpisodeRunner:
@@ -316,11 +324,13 @@ class EpisodeRunner:
                 "seed": seed, "orders": entry.params.get("orders"),
                 "deadlines": int(entry.deadlines), "success": int(bool(info["success"])),
                 "replans": int(info["replans"]),
-                "replan_causes": json.dumps(info["replan_causes"], sort_keys=True),
+                "replan_causes": causes_text(info["replan_causes"]),
                 "actions_executed": int(info["actions_executed"]),
-                "failures": int(info["failures"]), "gat": info["gat"], "steps": episode.steps,
-                "failure_reason": info["failure_reason"] or ("" if info["success"] else
-                                                             "truncated" if truncated else ""),
+                "failures": int(info["failures"]),
+                "gat": info["gat"] if math.isfinite(info["gat"]) else None,
+                "steps": episode.steps,
+                "failure_reason": episode.failure_reason or (
+                    "" if info["success"] else "truncated" if truncated else ""),
                 "clock_limited": int(info["clock_limited"]),
                 "planner_limited": int(info.get("planner_limited", 0)),
                 "repair_effort_level": int(info.get("repair_effort_level", 0)),

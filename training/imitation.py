@@ -7,8 +7,8 @@
 
 Demonstrations are played in the learner's env (``env_kwargs``, as training builds it:
 ``repair_when="needed"``, REPAIR offered only after a trigger or when nothing can be dispatched
-and nothing runs), with ``symbolic_info=True`` for the teacher, which decides from
-``info["symbolic"]``. Per step they hold what the learner sees (the Dict observation), the
+and nothing runs); the teacher decides from the env's symbolic state (its executor), not from
+``info``. Per step they hold what the learner sees (the Dict observation), the
 learner's mask (``env.action_masks()``) and the teacher's label.
 
 RO may ask REPAIR where the learner's mask forbids it (its search found no valid order, but
@@ -35,7 +35,7 @@ nothing to wait for) has ``valid = False`` and is left out of cloning.
 
 DAgger: with ``learner=model`` the learner's (masked, deterministic) actions are executed
 (the teacher's with probability ``beta``) and every state is labelled by the teacher, which
-can judge any state since it reads only ``info["symbolic"]``.
+can judge any state since it reads only the env's symbolic state.
 
 Datasets are stacked numpy arrays (:class:`Demonstrations`), saved with ``np.savez_compressed``;
 :func:`cached_demonstrations` keeps teacher-only datasets on disk keyed by the code digest,
@@ -217,7 +217,7 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
 
     Args:
         tasks: ``[(name, domain, problem)]``.
-        env_kwargs: the learner env's keyword arguments (``symbolic_info`` is turned on).
+        env_kwargs: the learner env's keyword arguments.
         seeds: env seeds of each task's episodes.
         teacher: a baseline name (``baselines.make``), "ro" by default.
         multi_agent: play the parallel env, a row per agent (see the module docstring).
@@ -243,15 +243,14 @@ def collect_demonstrations(tasks, env_kwargs: dict, seeds: Sequence[int], teache
     pairs = [(t[0], int(s)) for s in seeds for t in tasks]
     if episodes is not None:
         pairs = pairs[:episodes]
-    kwargs = dict(env_kwargs, symbolic_info=True)
     rng = np.random.default_rng(seed)
     if multi_agent:
-        penv = DispatchParallelEnv(tasks, **kwargs)
+        penv = DispatchParallelEnv(tasks, **env_kwargs)
         base = penv.dispatch_env
         space = penv.observation_space(penv.possible_agents[0])["observation"]
     else:
         penv = None
-        base = DispatchEnv(tasks, **kwargs)
+        base = DispatchEnv(tasks, **env_kwargs)
         space = base.observation_space
     policy = baselines.make(teacher, base, **(teacher_options or {}))
     builder = _Builder(space)
@@ -321,7 +320,7 @@ def _play_parallel(penv, base, policy, builder, e, name, env_seed, mismatch, sta
     steps: List[Tuple[List[int], float, int]] = []  # (rows by agent, clock, teacher action)
     while penv.agents:
         mask = base.action_masks()
-        wanted = int(policy.act(None, info))  # the scripted teachers read info["symbolic"]
+        wanted = int(policy.act(None, info))  # the scripted teachers read the env
         executed = wanted
         if not mask[wanted]:
             mismatch[_kind(base, wanted)] += 1

@@ -83,7 +83,6 @@ class SharedPolicyVecEnv(VecEnv):
                 k = self._slot(i, j)
                 rewards[k] = r[agent]
                 info = dict(env_infos.get(agent, {}))
-                info.pop("symbolic", None)
                 if ended:
                     dones[k] = True
                     info["terminal_observation"] = OrderedDict(

@@ -199,7 +199,7 @@ def run_case(case: FaultCase, method: str, planner: str = "kairos",
             "replans": info["replans"],
             "planner_time": round(env.unwrapped.timings()["repair_time"], 3),
             "clock_limited": int(info.get("clock_limited", 0)),
-            "failure_reason": "" if solved else info["failure_reason"],
+            "failure_reason": "" if solved else env.failure_reason or "",
             "wall_time": round(time.perf_counter() - t0, 3)}
 
 
@@ -383,7 +383,7 @@ def run_battery_case(case: BatteryCase, method: str, planner=None,
             "gat": round(info["gat"] - trigger, 3) if solved else None,
             "trigger": trigger, "bailouts": interrupts, "replans": info["replans"],
             "planner_time": round(env.unwrapped.timings()["repair_time"], 3),
-            "failure_reason": "" if solved else info["failure_reason"],
+            "failure_reason": "" if solved else env.failure_reason or "",
             "wall_time": round(time.perf_counter() - t0, 3)}
 
 

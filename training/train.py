@@ -110,8 +110,7 @@ class TrainConfig:
 
 def _env_kwargs(config: TrainConfig, layout: dict) -> dict:
     return dict(stochastic=str(resolve_stochastic(config.stochastic)), max_steps=config.max_steps,
-                reward=RewardConfig(**config.reward), repair_when=config.repair_when,
-                symbolic_info=False, **layout)
+                reward=RewardConfig(**config.reward), repair_when=config.repair_when, **layout)
 
 
 def make_env(tasks, env_kwargs: dict, seed: int, monitor: Optional[str] = None):
@@ -180,7 +179,7 @@ def baseline_scores(tasks, env_kwargs: dict, seeds: Sequence[int]) -> Dict[str, 
     """RO's and RP's scores on ``tasks`` x ``seeds`` (computed once per code, tasks and
     settings: :mod:`training.memo`)."""
     def compute():
-        env = DispatchEnv(tasks, **dict(env_kwargs, repair_when="always", symbolic_info=True))
+        env = DispatchEnv(tasks, **dict(env_kwargs, repair_when="always"))
         out = {}
         for name in ("ro", "rp"):
             policy = baselines.make(name, env)

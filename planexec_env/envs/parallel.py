@@ -80,6 +80,8 @@ class DispatchParallelEnv(ParallelEnv):
     metadata = {"render_modes": ["ansi", "rgb_array"], "name": pettingzoo_name(DISPATCH_ID),
                 "is_parallelizable": True}
 
+    _mask_at_start: Optional[np.ndarray] = None  # the shared mask the step's actions saw
+
     def __init__(self, *args, observation_mode: str = "dict", **kwargs):
         if observation_mode not in OBSERVATION_MODES:
             raise ValueError(f"observation_mode must be 'dict' or 'flat', got "
@@ -103,17 +105,17 @@ class DispatchParallelEnv(ParallelEnv):
         inner["agent"] = spaces.Box(0.0, 1.0, (len(self.possible_agents),), np.float32)
         #: an agent's Dict observation (``observation_mode="dict"``'s space; in "flat" mode
         #: ``gymnasium.spaces.unflatten(env.dict_observation_space, obs)`` gives it back)
+        inner_space = spaces.Dict(inner)
         self.dict_observation_space = spaces.Dict({
-            "observation": spaces.Dict(inner),
-            "action_mask": spaces.Box(0, 1, (n + 2,), np.int8)})
+            "observation": inner_space, "action_mask": spaces.Box(0, 1, (n + 2,), np.int8)})
         self._obs_space: spaces.Space = self.dict_observation_space
         if observation_mode == "flat":
             self._obs_space = spaces.flatten_space(self.dict_observation_space)
-        self._flat_keys = tuple(self.dict_observation_space["observation"].spaces)
+        self._flat_keys = tuple(inner_space.spaces)
         self._obs_spaces = {a: self._obs_space for a in self.possible_agents}
         self._act_spaces = {a: spaces.Discrete(n + 2) for a in self.possible_agents}
         self._state_keys = tuple(shared)
-        size = sum(int(np.prod(s.shape)) for s in shared.values())
+        size = spaces.flatdim(spaces.Dict(shared))
         self.state_space = spaces.Box(-10.0, 10.0, (size,), np.float32)
         self.WAIT, self.REPAIR = self._env.WAIT, self._env.REPAIR
 
@@ -139,6 +141,21 @@ class DispatchParallelEnv(ParallelEnv):
         """Wall-clock seconds of the episode so far (see :meth:`DispatchEnv.timings`)."""
         return self._env.timings()
 
+    @property
+    def failure_reason(self) -> Optional[str]:
+        """Why the episode failed or was cut, None while it has not
+        (:attr:`DispatchEnv.failure_reason`)."""
+        return self._env.failure_reason
+
+    @property
+    def task_name(self) -> str:
+        """The current episode's task (:attr:`DispatchEnv.task_name`)."""
+        return self._env.task_name
+
+    def symbolic(self):
+        """The shared symbolic state (:meth:`DispatchEnv.symbolic`)."""
+        return self._env.symbolic()
+
     # --- API ----------------------------------------------------------------------------
 
     def reset(self, seed: Optional[int] = None, options: Optional[dict] = None):
@@ -158,7 +175,8 @@ class DispatchParallelEnv(ParallelEnv):
         invalid = {a: False for a in self.agents}
         team = 0.0
         acted = False
-        dispatches = [(a, checked_action(actions.get(a, self.WAIT), env.action_space))
+        space = cast(spaces.Discrete, env.action_space)
+        dispatches = [(a, checked_action(actions.get(a, self.WAIT), space))
                       for a in self.agents]
         for agent, action in dispatches:
             if action in (self.WAIT, self.REPAIR):
@@ -221,7 +239,9 @@ class DispatchParallelEnv(ParallelEnv):
         task = self._env.task
         robots = task.objects_of_type(self._env.owner_type)
         owners = np.full(self._env.max_nodes, -1, dtype=np.int64)
-        g = self._env.executor.graph
+        ex = self._env.executor
+        assert ex is not None, "reset() builds the executor"
+        g = ex.graph
         for n in range(1, min(g.num_nodes, self._env.max_nodes)):
             args = task.actions[int(g.actions[n])].args
             if args and args[0] in robots:
@@ -278,8 +298,9 @@ class DispatchParallelEnv(ParallelEnv):
         out = {**info, "action_mask": self._agent_mask(agent, self._env.current_mask()),
                "invalid_action": invalid, "conflict": int(conflict is not None)}
         if self._env.symbolic_info:
+            graph = self._env.symbolic().graph
             out["conflict_action"] = None if conflict is None else \
-                self._env.task.actions[int(self._env.executor.graph.actions[conflict])].name
+                self._env.task.actions[int(graph.actions[conflict])].name
         return out
 
 
