@@ -1,12 +1,22 @@
 """env.step throughput of a random masked policy on the paper suite, and memory per env.
 
-    python benchmarks/env_step.py [--episodes 78] [--seed 0]
+    python benchmarks/env_step.py [--episodes 78] [--seed 0] [--vector-steps 100]
+    python benchmarks/env_step.py --vector-only     # the vector-env table alone
+
 
 The policy picks uniformly among the valid dispatch actions and WAIT, and REPAIRs when a
 replanning trigger is active. Steps that REPAIR are timed separately (they call the planner),
 so "steps/s" is the simulator + mask + observation throughput. One untimed episode first loads
 the compiled kernels (numba). Memory: tracemalloc of one
 constructed and reset env (the shared task/plan caches included), measured after the timing.
+
+Vector envs: ``gymnasium.make_vec("planexec/Delivery-v0", num_envs=2)`` stepped
+``--vector-steps`` times (100) with ``vectorization_mode="sync"`` and ``"async"`` (two worker
+processes, which pickle every observation and info back), by a random policy over the valid
+actions read from ``info["action_mask"]`` (REPAIR only when nothing else is valid), the same
+actions in every mode; and once more async with ``symbolic_info=True``, the info holding the
+whole executor as before issue #32 (11.2 s against 0.25 s sync then). Construction and reset
+are not timed, nor a first step per env (the kernels load).
 """
 
 from __future__ import annotations
@@ -27,10 +37,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=78)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--vector-steps", type=int, default=100)
+    parser.add_argument("--vector-only", action="store_true",
+                        help="only the sync/async vector-env table")
     args = parser.parse_args()
     import gymnasium as gym
 
     import planexec_env  # noqa: F401
+
+    if args.vector_only:
+        print_vector_table(args.vector_steps, args.seed)
+        return
 
     env = gym.make("planexec/Delivery-v0").unwrapped
     rng = np.random.default_rng(args.seed)
@@ -102,6 +119,75 @@ def main() -> None:
     print(f"| multi-agent joint steps/s (DispatchParallelEnv, repairs excluded) | "
           f"{joint_steps / joint_time:,.0f} ({joint_steps} joint steps, {joint_repairs} "
           f"repairs) |")
+    print()
+    print_vector_table(args.vector_steps, args.seed)
+
+
+#: the vector-env rows: (label, vectorization_mode, env keyword arguments)
+VECTOR_ROWS = (("sync", "sync", {}), ("async", "async", {}),
+               ("async, symbolic_info=True", "async", {"symbolic_info": True}))
+
+
+def vector_steps(mode: str, steps: int, seed: int, **kwargs) -> tuple:
+    """(seconds, REPAIR actions, {symbolic_info: pickled info bytes} in sync mode) of
+    ``steps`` steps of two Delivery envs in ``gymnasium.make_vec`` with
+    ``vectorization_mode=mode``; the actions are drawn from ``default_rng(seed)`` over
+    ``info["action_mask"]``, so they are the same in every mode."""
+    import pickle
+
+    import gymnasium as gym
+
+    envs = gym.make_vec("planexec/Delivery-v0", num_envs=2, vectorization_mode=mode, **kwargs)
+    try:
+        rng = np.random.default_rng(seed)
+        _, infos = envs.reset(seed=seed)
+        repair = int(envs.single_action_space.n) - 1
+
+        def actions(infos) -> np.ndarray:
+            out = []
+            for mask in infos["action_mask"]:
+                valid = np.flatnonzero(mask[:repair])
+                out.append(int(rng.choice(valid)) if len(valid) else repair)
+            return np.array(out)
+
+        _, _, _, _, infos = envs.step(actions(infos))  # untimed: the kernels load
+        repairs = 0
+        began = time.perf_counter()
+        for _ in range(steps):
+            chosen = actions(infos)
+            repairs += int(np.sum(chosen == repair))
+            _, _, _, _, infos = envs.step(chosen)
+        elapsed = time.perf_counter() - began
+        sizes = {}
+        if mode == "sync":  # what one env's info weighs when a worker pickles it
+            base = envs.envs[0].unwrapped
+            for symbolic in (False, True):
+                base.symbolic_info = symbolic
+                sizes[symbolic] = len(pickle.dumps(base.step_info()))
+        return elapsed, repairs, sizes
+    finally:
+        envs.close()
+
+
+def print_vector_table(steps: int, seed: int) -> None:
+    """The sync/async table (see the module docstring)."""
+    print(f"# vector envs, {time.strftime('%Y-%m-%d')}, {platform.machine()}, "
+          f"python {platform.python_version()}: {steps} steps of "
+          f'gymnasium.make_vec("planexec/Delivery-v0", num_envs=2)')
+    print()
+    print("| vectorization_mode | seconds | ms per step | REPAIR actions | vs sync |")
+    print("|---|---|---|---|---|")
+    sync = None
+    sizes: dict = {}
+    for label, mode, kwargs in VECTOR_ROWS:
+        elapsed, repairs, measured = vector_steps(mode, steps, seed, **kwargs)
+        sync = elapsed if sync is None else sync
+        sizes.update(measured)
+        print(f"| {label} | {elapsed:.2f} | {1e3 * elapsed / steps:.1f} | {repairs} | "
+              f"{elapsed / sync:.1f}x |")
+    print()
+    print(f"One env's info, pickled: {sizes[False]:,} bytes (symbolic_info=False), "
+          f"{sizes[True]:,} bytes (symbolic_info=True).")
 
 
 def warm_up(env, rng) -> None:

@@ -1,5 +1,6 @@
-"""DispatchEnv: API checkers on every registered id, the running example end to end, the
-replanning triggers, a planner timeout during REPAIR, determinism and observation sanity."""
+"""DispatchEnv: the running example end to end, the replanning triggers, a planner timeout
+during REPAIR, determinism and observation sanity (the API checkers on every registered id
+and observation mode are in test_api.py)."""
 
 import importlib
 import pickle
@@ -37,28 +38,6 @@ def first_valid_policy(env):
     m = env.action_masks()
     nodes = np.flatnonzero(m[:env.WAIT])
     return int(nodes[0]) if len(nodes) else env.WAIT
-
-
-def test_gymnasium_check_env_delivery(delivery_env):
-    from gymnasium.utils.env_checker import check_env
-
-    check_env(delivery_env.unwrapped, skip_render_check=True)
-
-
-def test_sb3_check_env_delivery(delivery_env):
-    from stable_baselines3.common.env_checker import check_env
-
-    check_env(delivery_env.unwrapped)
-
-
-def test_check_env_dispatch():
-    from gymnasium.utils.env_checker import check_env
-    from stable_baselines3.common.env_checker import check_env as sb3_check
-
-    env = gym.make("planexec/Dispatch-v0", domain=str(DOMAIN_FILE),
-                   problem=str(RUNNING_EXAMPLE), render_mode="ansi")
-    check_env(env.unwrapped)
-    sb3_check(env.unwrapped)
 
 
 def test_running_example_without_noise_follows_the_plan():

@@ -23,6 +23,7 @@ from policies.graph_policy import PlanGraphPolicy, resize  # noqa: E402
 
 OLD_KEYS = {"nodes", "beliefs", "fluents", "clock", "deadlines"}
 GRAPH_KEYS = {"edges", "edge_attr", "owner", "rank", "alarms"}
+MASK_KEY = {"action_mask"}  # in every Dict observation, beside the layout's keys
 
 
 def running_env(**kwargs) -> DispatchEnv:
@@ -74,7 +75,7 @@ def some_observations(env, steps=(0, 3, 7)):
 def test_edge_rows_are_the_plan_graph_edges(env):
     obs, _ = env.reset(seed=0)
     assert env.layout.max_edges == 128 and env.layout_kwargs()["max_edges"] == 128
-    assert set(obs) == OLD_KEYS | GRAPH_KEYS
+    assert set(obs) == OLD_KEYS | GRAPH_KEYS | MASK_KEY
     assert env.observation_space.contains(obs)
     edges = env.executor.graph.edges
     k = len(edges)
@@ -171,12 +172,12 @@ def test_a_repaired_plan_gets_its_own_edge_rows():
 
 def test_max_edges_zero_is_the_old_observation(env):
     old = running_env(max_edges=0, symbolic_info=False, repair_when="needed")
-    assert set(old.observation_space.spaces) == OLD_KEYS
+    assert set(old.observation_space.spaces) == OLD_KEYS | MASK_KEY
     assert old.layout_kwargs()["max_edges"] == 0
     a, _ = old.reset(seed=0)
     b, _ = env.reset(seed=0)
-    assert set(a) == OLD_KEYS
-    for key in OLD_KEYS:
+    assert set(a) == OLD_KEYS | MASK_KEY
+    for key in OLD_KEYS | MASK_KEY:
         np.testing.assert_array_equal(a[key], b[key])
     with pytest.raises(ValueError, match="max_edges"):
         running_env(max_edges=-1)

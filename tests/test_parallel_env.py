@@ -1,45 +1,21 @@
-"""DispatchParallelEnv: PettingZoo's API and seed tests for every env, the running example
-with two agents, and equivalence with the single-agent env."""
+"""DispatchParallelEnv: the running example with two agents, and equivalence with the
+single-agent env (PettingZoo's API and seed tests for every env and observation mode are in
+test_api.py)."""
 
 import numpy as np
 import pettingzoo
 import pytest
-from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
-from pettingzoo.utils.conversions import parallel_to_aec
 
 import planexec_env  # noqa: F401  (registers the ids)
 from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE
 from planexec_env.envs import make_dispatch_env
-from planexec_env.envs.parallel import DispatchParallelEnv, parallel_env
-from planexec_env.envs.rllib import RLlibObservations
+from planexec_env.envs.parallel import DispatchParallelEnv
 
 RUNNING = [("running_example", str(DOMAIN_FILE), str(RUNNING_EXAMPLE))]
 
 
 def running_parallel(**kwargs):
     return DispatchParallelEnv(RUNNING, **kwargs)
-
-
-FACTORIES = {
-    "running_example": running_parallel,
-    "delivery_task": lambda: parallel_env(task="delivery_deadline_00"),
-    "rllib_layout": lambda: RLlibObservations(running_parallel()),
-}
-
-
-@pytest.mark.parametrize("name", sorted(FACTORIES))
-def test_parallel_api(name):
-    parallel_api_test(FACTORIES[name](), num_cycles=200)
-
-
-@pytest.mark.parametrize("name", sorted(FACTORIES))
-def test_parallel_seed(name):
-    parallel_seed_test(FACTORIES[name], num_cycles=100)
-
-
-@pytest.mark.parametrize("name", sorted(FACTORIES))
-def test_aec_api(name):
-    api_test(parallel_to_aec(FACTORIES[name]()), num_cycles=100)
 
 
 def test_registered_in_pettingzoo():

@@ -114,7 +114,6 @@ class DispatchParallelEnv(ParallelEnv):
         self._flat_keys = tuple(inner_space.spaces)
         self._obs_spaces = {a: self._obs_space for a in self.possible_agents}
         self._act_spaces = {a: spaces.Discrete(n + 2) for a in self.possible_agents}
-        self._state_keys = tuple(shared)
         size = spaces.flatdim(spaces.Dict(shared))
         self.state_space = spaces.Box(-10.0, 10.0, (size,), np.float32)
         self.WAIT, self.REPAIR = self._env.WAIT, self._env.REPAIR
@@ -213,9 +212,9 @@ class DispatchParallelEnv(ParallelEnv):
         return obs, rewards, terminations, truncations, infos
 
     def state(self) -> np.ndarray:
-        obs = self._env.observe()
-        return np.concatenate([np.asarray(obs[k], dtype=np.float32).ravel()
-                               for k in self._state_keys])
+        obs = cast(dict, self._env.observe())  # the observation's order, not the space's
+        return np.concatenate([np.asarray(v, dtype=np.float32).ravel()
+                               for k, v in obs.items() if k != "action_mask"])
 
     def action_mask(self, agent: str) -> np.ndarray:
         """The agent's action mask in the current state (np.int8, 1 = allowed; a copy): the

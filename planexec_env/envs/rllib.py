@@ -48,10 +48,14 @@ class RLlibObservations(ParallelEnv):
     ``metadata`` (its ``name`` included) is the wrapped env's.
 
     ## Arguments
-    env: a :class:`~planexec_env.envs.parallel.DispatchParallelEnv`.
+    env: a :class:`~planexec_env.envs.parallel.DispatchParallelEnv` (``observation_mode="dict"``;
+    with "flat" its observation is already the flat vector, and the mask is in ``info``).
     """
 
     def __init__(self, env) -> None:
+        if getattr(env, "observation_mode", "dict") != "dict":
+            raise ValueError("RLlibObservations wraps a DispatchParallelEnv with "
+                             "observation_mode='dict' (it flattens the observation itself)")
         self.env = env
         self.metadata = dict(env.metadata)
         self.possible_agents = list(env.possible_agents)
