@@ -114,7 +114,8 @@ class PlanGraphExtractor(BaseFeaturesExtractor):
     :param observation_space: DispatchEnv's Dict with ``max_edges > 0`` (``nodes``, ``clock``,
         ``deadlines``, ``edges``, ``edge_attr``, ``owner``, and, read when present, ``rank``
         and ``alarms``), optionally with the parallel env's ``owned`` (and ``agent``, not
-        read).
+        read); ``action_mask`` is not read either (the mask is a column of ``nodes``, and
+        MaskablePPO applies it to the logits).
     :param num_schemas: the layout's number of action schemas (the owner one-hot's width is
         what is left of the node features, read per call).
     :param hidden_dim: the width of every embedding.
