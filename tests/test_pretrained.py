@@ -90,3 +90,30 @@ def test_a_model_of_one_kind_refuses_the_other_kind_of_env(name):
     env = other(suite="paper", task="delivery_01", symbolic_info=False, **learned.env_kwargs)
     with pytest.raises(ValueError, match="runs in a Dispatch"):
         learned.bind(env)
+
+
+def test_the_shipped_single_agent_model_reads_the_observation_it_was_trained_on():
+    """The shipped models were saved before the observation had an ``action_mask`` key: the
+    single-agent one binds to the env all the same and sees the other keys only (the
+    multi-agent one's per-agent ``observation`` has no mask key)."""
+    learned = policies.load(policies.SHIPPED["learned_single"])
+    env = learned.make_env(suite="paper", task="delivery_01")
+    assert "action_mask" in env.observation_space.spaces
+    assert set(learned.model.observation_space.spaces) == \
+        set(env.observation_space.spaces) - {"action_mask"}
+    learned.bind(env)
+    obs, info = env.reset(seed=0)
+    for _ in range(8):
+        action = learned.act(obs, info)
+        without = {k: v for k, v in obs.items() if k != "action_mask"}
+        expected, _ = learned.model.predict(without, action_masks=env.action_masks() > 0,
+                                            deterministic=True)
+        assert action == int(expected)
+        obs, _, terminated, truncated, info = env.step(action)
+        assert not info["invalid_action"]
+        if terminated or truncated:
+            break
+    multi = policies.load(policies.SHIPPED["learned"])
+    penv = multi.make_env(suite="paper", task="delivery_01")
+    agent = penv.possible_agents[0]
+    assert penv.observation_space(agent)["observation"] == multi.model.observation_space
