@@ -7,6 +7,8 @@
     planexec table DIR_OR_FILE         # Table 4a again from a results file
     planexec leaderboard TIER=RESULTS [TIER=RESULTS ...] [--out PAGE]
                                        # the policies of each results file ranked, vs RO
+    planexec dataset [--policy ro] [--suite paper] [--episodes N] [--seed S] [--out DIR]
+                     [--dataset-id ID]  # a Minari dataset of eval's episodes, masks included
     planexec train [--timesteps N] [--n-envs K] [--vec-env V] [--multi-agent] [--out DIR]
                    [--policy mlp|graph] [--bc-episodes N]
                                        # MaskablePPO on generated tasks; eval with
@@ -16,8 +18,8 @@ Bad input is reported in one line on stderr with exit code 2, never a traceback.
 
 This module only parses and checks the arguments and turns bad input into that exit; each
 command's work is one function of the module that owns it (``planning.commands``, and
-``training.evaluate``, ``tables``, ``leaderboard``, ``train``, ``situated``, ``macro_experiments``,
-``tree_experiments``), imported when the command runs.
+``training.evaluate``, ``dataset``, ``tables``, ``leaderboard``, ``train``, ``situated``,
+``macro_experiments``, ``tree_experiments``), imported when the command runs.
 """
 
 from __future__ import annotations
@@ -128,6 +130,17 @@ def _eval(args) -> int:
                         ro_max_expansions=args.ro_max_expansions, workers=args.workers,
                         backend=args.backend, address=args.address,
                         progress=not args.no_progress)
+
+
+def _dataset(args) -> int:
+    from training.dataset import dataset_command
+
+    return dataset_command(policy=args.policy, suite=args.suite, split=args.split,
+                           episodes=args.episodes, seed=args.seed, tasks=args.tasks,
+                           dataset_id=args.dataset_id, out=args.out,
+                           stochastic=args.stochastic, planner=args.planner,
+                           initial_planner=args.initial_planner, time_limit=args.time_limit,
+                           progress=not args.no_progress)
 
 
 def _train(args) -> int:
@@ -245,6 +258,39 @@ def build_parser() -> argparse.ArgumentParser:
                          "the policy's, 20,000; the hard tier's tables use 2,000)")
     ev.add_argument("--no-progress", action="store_true")
     ev.set_defaults(run=_eval)
+
+    ds = sub.add_parser("dataset", help="a Minari dataset of a policy's episodes on a suite "
+                                        "(eval's episodes; masks and infos recorded)")
+    ds.add_argument("--policy", default="ro",
+                    help="a baseline (ro, rp, ...), learned_single or learned:DIR of a "
+                         "single-agent model (default ro)")
+    ds.add_argument("--suite", default="paper", metavar="paper|hard|DIR",
+                    help="the paper suite (39 tasks), the hard tier, or a folder of problem "
+                         "files")
+    ds.add_argument("--split", choices=["test", "train"], default=None,
+                    help="the hard tier's split (default: test)")
+    ds.add_argument("--tasks", type=_names,
+                    help="comma-separated task names (default: the whole suite)")
+    ds.add_argument("--episodes", type=_positive_int, default=39,
+                    help="episodes: the suite's tasks in order, run after run (default 39)")
+    ds.add_argument("--seed", type=_non_negative_int, default=0,
+                    help="the episodes' seeds are eval's for (seed, task, run)")
+    ds.add_argument("--out", metavar="DIR", default=None,
+                    help="the datasets folder (MINARI_DATASETS_PATH layout; default: Minari's "
+                         "own, MINARI_DATASETS_PATH or ~/.minari/datasets)")
+    ds.add_argument("--dataset-id", default=None, metavar="ID",
+                    help="the Minari id (default planexec/delivery-SUITE/POLICY-v0)")
+    ds.add_argument("--stochastic", default="default", metavar="TOML",
+                    help="the world's stochastic model (default: the suite's)")
+    ds.add_argument("--planner", choices=["portfolio", "best", "kairos", "lpg"],
+                    default="portfolio", help="the repair planner")
+    ds.add_argument("--initial-planner",
+                    choices=["reference", "best", "portfolio", "kairos", "lpg"],
+                    default="reference", help="each task's initial plan (as eval's)")
+    ds.add_argument("--time-limit", type=_positive_float, default=30.0, metavar="S",
+                    help="the planners' wall-clock safety net")
+    ds.add_argument("--no-progress", action="store_true")
+    ds.set_defaults(run=_dataset)
 
     tr = sub.add_parser("train", help="train a learned dispatcher (MaskablePPO)")
     tr.add_argument("--env", default="planexec/Delivery-v0")

@@ -8,8 +8,8 @@ import pytest
 from planexec_env.cli import build_parser, main
 from planexec_env.domains.delivery import DOMAIN_FILE, RUNNING_EXAMPLE
 
-COMMANDS = ("plan", "suite", "eval", "train", "situated", "macro-repair", "repair-tree", "table",
-            "leaderboard")
+COMMANDS = ("plan", "suite", "eval", "dataset", "train", "situated", "macro-repair",
+            "repair-tree", "table", "leaderboard")
 
 
 def test_the_parser_has_exactly_these_commands():
