@@ -16,6 +16,7 @@ nav:
       - planexec/Delivery-v0: delivery-v0.md
       - planexec/Dispatch-v0: dispatch-v0.md
       - PettingZoo and RLlib: pettingzoo.md
+  - Use with other libraries: libraries.md
   - The stochastic model: stochastic-model.md
   - Your own PDDL2.1 domain: own-domain.md
   - Papers:

@@ -12,6 +12,10 @@ from __future__ import annotations
 
 import functools
 import math
+import os
+import re
+import shlex
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -303,3 +307,50 @@ def test_gymnasium_async_vector_env_returns_numeric_infos():
         np.testing.assert_array_equal(r, sr)
         np.testing.assert_array_equal(c, sc)
         np.testing.assert_array_equal(n, sn)
+
+
+# --- docs/libraries.md: every snippet, in order, from a folder outside the repository --------
+
+LIBRARIES_PAGE = Path(__file__).resolve().parent.parent / "docs" / "libraries.md"
+_FENCE = re.compile(r"^```(python|sh)\n(.*?)^```", re.S | re.M)
+
+
+def _snippets():
+    """(language, code) of each fenced python or sh block of docs/libraries.md."""
+    return [(m.group(1), m.group(2)) for m in _FENCE.finditer(LIBRARIES_PAGE.read_text())]
+
+
+@pytest.fixture(scope="module")
+def outside_cwd(tmp_path_factory):
+    """One folder outside the repository for all the page's snippets (the Minari one reads
+    the dataset the command before it writes); cwd and environment put back after."""
+    folder = tmp_path_factory.mktemp("libraries-page")
+    assert LIBRARIES_PAGE.parent.parent not in folder.parents
+    before, environ = os.getcwd(), dict(os.environ)
+    os.chdir(folder)
+    yield folder
+    os.chdir(before)
+    os.environ.clear()
+    os.environ.update(environ)
+
+
+def test_the_page_has_the_snippets():
+    languages = [language for language, _ in _snippets()]
+    assert languages.count("python") >= 10 and languages.count("sh") == 1
+
+
+@pytest.mark.parametrize("index", range(len(_snippets())))
+def test_libraries_page_snippet(index, outside_cwd):
+    from planexec_env.cli import main
+
+    language, code = _snippets()[index]
+    needs = re.match(r"# needs: (.+)\n", code)
+    for module in needs.group(1).split(",") if needs else ():
+        pytest.importorskip(module.strip())
+    if language == "sh":
+        for line in code.strip().splitlines():
+            argv = shlex.split(line)
+            assert argv[0] == "planexec", line
+            assert main(argv[1:] + ["--no-progress"]) == 0, line
+        return
+    exec(compile(code, f"{LIBRARIES_PAGE}:snippet {index}", "exec"), {"__name__": "snippet"})
