@@ -49,8 +49,9 @@ def test_rp_replans_when_the_machine_is_already_on():
     info = run(env, baselines.make("rp", env))
     assert info["success"] and info["replans"] >= 1
     # switch_on's (not (machine_on m0)) is false when it is due: trigger (2), nothing else
-    assert info["replan_causes"] == {"action_failed": 0, "temporal_violation": 0,
-                                    "precondition_false": info["replans"], "no_trigger": 0}
+    assert (info["replan_causes_action_failed"], info["replan_causes_temporal_violation"],
+            info["replan_causes_precondition_false"], info["replan_causes_no_trigger"]) == \
+        (0, 0, info["replans"], 0)
 
 
 def test_unknown_baseline():
@@ -93,7 +94,7 @@ def test_ro_retries_failed_actions_while_rp_replans_on_each_failure():
                     assert 1 <= info["replans"] <= info["failures"]
                 else:
                     assert info["replans"] == 0
-                assert info["replan_causes"]["action_failed"] == info["replans"]
+                assert info["replan_causes_action_failed"] == info["replans"]
     assert failures["ro"] > 0 and failures["rp"] > 0  # the scenario did exercise failures
 
 

@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from training.evaluate import EvalConfig, episode_seed, run_sweep
+from training.evaluate import EvalConfig, causes_text, episode_seed, run_sweep
 from training.results import NAMES, TIMING, ResultsStore
 from training.tables import PAPER, build_cells, markdown, wilson, write_tables
 
@@ -43,6 +43,15 @@ def test_sweep_writes_a_row_per_episode_and_skips_them_on_rerun(tmp_path):
     more = run_sweep(EvalConfig(tasks=TASKS[:2], runs=3, policies=("ro", "rp")), path,
                      progress=False)
     assert (more.already_done, more.ran) == (8, 4)
+
+
+def test_a_rows_replan_causes_are_the_infos_flat_counts_that_happened():
+    info = {"replan_causes_action_failed": 2, "replan_causes_temporal_violation": 0,
+            "replan_causes_precondition_false": 0, "replan_causes_no_trigger": 1,
+            "replans": 3}
+    assert causes_text(info) == '{"action_failed": 2, "no_trigger": 1}'
+    assert causes_text(dict(info, replan_causes_action_failed=0,
+                            replan_causes_no_trigger=0)) == "{}"
 
 
 def test_config_hash_ignores_policies_and_runs_but_not_the_seed():

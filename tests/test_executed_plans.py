@@ -66,7 +66,7 @@ def problems(env: DispatchEnv, info: dict, replans: int = 0) -> List[str]:
                    f"clock {info['clock']:g})")
     if info["replans"] != replans:
         out.append(f"{info['replans']} replans (expected {replans}): "
-                   f"{info['replan_causes']}")
+                   f"{env.executor.metrics.replan_causes}")
     if info["triggers"]:
         out.append(f"triggers {env.trigger_names}")
     check = validate_executed(env.executor)

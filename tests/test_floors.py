@@ -140,7 +140,7 @@ def repairs_after_failures(name):
     for seed in range(3):
         info, _ = run(env, policy, seed=seed)
         assert info["success"]
-        assert info["replan_causes"]["action_failed"] == info["replans"]
+        assert info["replan_causes_action_failed"] == info["replans"]
     assert results
     return env.repairer, results
 

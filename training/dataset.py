@@ -9,8 +9,9 @@ for the policy (its repairer and settings). Minari's ``DataCollector`` records t
 their infos (``record_infos=True``: numbers only, the same keys every step), so a dataset
 holds per step the Dict observation (its ``action_mask`` key included), the action, the
 reward, ``terminated``, ``truncated`` and the info (``action_mask``, ``triggers``,
-``replans``, ``success``, ...); each episode keeps its seed and ``options`` (``{"task":
-name}``) as Minari episode metadata. The same arguments write the same dataset.
+``replans``, ``success``, the four ``replan_causes_<cause>`` ints, ...); each episode
+keeps its seed and ``options`` (``{"task": name}``) as Minari episode metadata.
+The same arguments write the same dataset.
 
 The dataset goes to ``out/<dataset id>`` (Minari's ``MINARI_DATASETS_PATH`` layout: load it
 with ``MINARI_DATASETS_PATH=out`` and ``minari.load_dataset(id)``), or, without ``out``, to

@@ -42,6 +42,7 @@ from planexec_env.domains.delivery import DOMAIN_FILE, resolve_stochastic
 from planexec_env.domains.delivery.suite import load_suite
 from planexec_env.envs import make_delivery_env
 from planexec_env.envs.delivery import REFERENCE, planner_of
+from planexec_env.envs.dispatch import REPLAN_CAUSE_KEYS, REPLAN_CAUSES
 from planexec_env.errors import StochasticModelError
 from planexec_env.planning import PLANNERS, plan_task
 from planexec_env.sim import StochasticModel
@@ -255,10 +256,13 @@ def play_episode(policy, env, task: str, seed: int) -> Episode:
                            env.unwrapped.timings()["repair_time"], env.unwrapped.failure_reason)
 
 
-def causes_text(replan_causes: Dict[str, int]) -> str:
-    """A row's ``replan_causes``: JSON of the causes that happened (info holds all four
-    keys, zeros included; rows keep the ones with a count)."""
-    return json.dumps({k: int(v) for k, v in replan_causes.items() if v}, sort_keys=True)
+def causes_text(info: dict) -> str:
+    """A row's ``replan_causes``: JSON of the causes that happened, from the info's flat
+    ``replan_causes_<cause>`` keys (all four, zeros included; rows keep the ones with a
+    count), e.g. ``{"action_failed": 2}``."""
+    counts = {cause: int(info[key])
+              for cause, key in zip(REPLAN_CAUSES, REPLAN_CAUSE_KEYS)}
+    return json.dumps({k: v for k, v in counts.items() if v}, sort_keys=True)
 
 
 class EpisodeRunner:
@@ -324,7 +328,7 @@ class EpisodeRunner:
                 "seed": seed, "orders": entry.params.get("orders"),
                 "deadlines": int(entry.deadlines), "success": int(bool(info["success"])),
                 "replans": int(info["replans"]),
-                "replan_causes": causes_text(info["replan_causes"]),
+                "replan_causes": causes_text(info),
                 "actions_executed": int(info["actions_executed"]),
                 "failures": int(info["failures"]),
                 "gat": info["gat"] if math.isfinite(info["gat"]) else None,

@@ -25,8 +25,10 @@ from .observation import ObservationLayout, build_observation
 REPAIR_WHEN = ("always", "needed")
 #: DispatchEnv's ``observation_mode`` settings (see its Observation Space)
 OBSERVATION_MODES = ("dict", "flat")
-#: ``info["replan_causes"]``' keys, always all of them (see DispatchEnv's Info)
+#: the replanning causes counted by ``ExecutorMetrics.replan_causes`` (see DispatchEnv's Info)
 REPLAN_CAUSES = ("action_failed", "temporal_violation", "precondition_false", "no_trigger")
+#: the info's int key of each replanning cause: ``info["replan_causes_" + cause]``, always all
+REPLAN_CAUSE_KEYS = tuple(f"replan_causes_{cause}" for cause in REPLAN_CAUSES)
 #: the goal achievement time ``info["gat"]`` shows until the goal is reached
 GAT_UNREACHED = math.inf
 
@@ -198,8 +200,9 @@ class DispatchEnv(gym.Env):
     ``max_steps`` steps or when the clock passes ``time_limit``.
 
     ## Info
-    Numbers only, with the same keys and types at ``reset`` and at every step (vector envs,
-    torchrl, tianshou and Minari stack infos and pickle them between processes):
+    Numbers only, flat (no dicts), with the same keys and types at ``reset`` and at every
+    step (vector envs, torchrl, tianshou and Minari stack infos and pickle them between
+    processes):
 
     - ``action_mask`` (np.int8 array, max_nodes + 2): the action mask, :meth:`action_masks`;
     - ``triggers`` (int): how many distinct replanning triggers (``action_failed``,
@@ -211,10 +214,11 @@ class DispatchEnv(gym.Env):
     - ``success`` (bool): the goal holds and nothing executes;
     - ``gat`` (float): the goal achievement time, ``inf`` until the goal is reached (a
       number that equals itself, so that seed checks may compare whole infos);
-    - ``replan_causes`` (dict of int, always the four keys ``action_failed``,
-      ``temporal_violation``, ``precondition_false``, ``no_trigger``): replans by the
-      strongest trigger raised since the last dispatch (``no_trigger``: a dispatcher that
-      found no way to go on);
+    - ``replan_causes_action_failed``, ``replan_causes_temporal_violation``,
+      ``replan_causes_precondition_false``, ``replan_causes_no_trigger`` (int, always all
+      four, :data:`REPLAN_CAUSE_KEYS`; flat keys, not a dict, so that torchrl and Minari
+      stack them): replans by the strongest trigger raised since the last dispatch
+      (``no_trigger``: a dispatcher that found no way to go on); they sum to ``replans``;
     - ``clock_limited`` (int): calls that ended on a wall-clock safety net (planner calls,
       dispatcher decisions); while it is 0 the episode is a function of the code, task,
       model, seed and settings alone;
@@ -669,7 +673,8 @@ class DispatchEnv(gym.Env):
                 "actions_executed": int(m.actions_executed), "failures": int(m.failures),
                 "success": bool(ex.done),
                 "gat": GAT_UNREACHED if m.goal_time is None else float(m.goal_time),
-                "replan_causes": {k: int(causes.get(k, 0)) for k in REPLAN_CAUSES},
+                **{key: int(causes.get(cause, 0))
+                   for cause, key in zip(REPLAN_CAUSES, REPLAN_CAUSE_KEYS)},
                 "clock_limited": int(m.clock_limited),
                 "repair_effort_level": int(m.repair_effort_level),
                 "planner_limited": int(self._planner_limited), "clock": float(ex.now)}
