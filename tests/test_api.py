@@ -29,9 +29,12 @@ RUNNING = [("running_example", str(DOMAIN_FILE), str(RUNNING_EXAMPLE))]
 #: the default info's keys and the type of each value (written out here, not read from the env)
 INFO_TYPES = {"action_mask": np.ndarray, "triggers": int, "invalid_action": bool,
               "replans": int, "actions_executed": int, "failures": int, "success": bool,
-              "gat": float, "replan_causes": dict, "clock_limited": int,
+              "gat": float, "replan_causes_action_failed": int,
+              "replan_causes_temporal_violation": int, "replan_causes_precondition_false": int,
+              "replan_causes_no_trigger": int, "clock_limited": int,
               "repair_effort_level": int, "planner_limited": int, "clock": float}
-CAUSES = {"action_failed", "temporal_violation", "precondition_false", "no_trigger"}
+CAUSE_KEYS = ["replan_causes_action_failed", "replan_causes_temporal_violation",
+              "replan_causes_precondition_false", "replan_causes_no_trigger"]
 SYMBOLIC = {"symbolic", "task", "failure_reason", "trigger_names"}
 
 
@@ -156,19 +159,24 @@ def is_numeric(value) -> bool:
     return isinstance(value, (bool, Number, np.bool_)) and not isinstance(value, complex)
 
 
-def check_info(info, env, symbolic, mask=None):
-    """``info`` holds the contract's keys and types; ``mask``: the mask it must show."""
-    wanted = set(INFO_TYPES) | (SYMBOLIC if symbolic else set())
+def check_info(info, env, symbolic, mask=None, has_mask=True):
+    """``info`` holds the contract's keys and types; ``mask``: the mask it must show;
+    ``has_mask=False``: the info has no ``action_mask`` (a parallel agent's in "dict" mode)."""
+    types = {k: v for k, v in INFO_TYPES.items() if has_mask or k != "action_mask"}
+    wanted = set(types) | (SYMBOLIC if symbolic else set())
     assert set(info) == wanted
-    for key, kind in INFO_TYPES.items():
+    for key, kind in types.items():
         assert type(info[key]) is kind, (key, type(info[key]))
         assert is_numeric(info[key]), key
-    assert set(info["replan_causes"]) == CAUSES
-    assert all(type(v) is int for v in info["replan_causes"].values())
-    assert sum(info["replan_causes"].values()) == info["replans"]
-    assert info["action_mask"].dtype == np.int8
-    np.testing.assert_array_equal(info["action_mask"],
-                                  env.action_masks() if mask is None else mask)
+    assert not any(isinstance(v, dict) for v in info.values())  # flat: torchrl, Minari
+    assert sum(info[k] for k in CAUSE_KEYS) == info["replans"]
+    for key in CAUSE_KEYS:
+        assert info[key] == env.executor.metrics.replan_causes.get(
+            key.removeprefix("replan_causes_"), 0)
+    if has_mask:
+        assert info["action_mask"].dtype == np.int8
+        np.testing.assert_array_equal(info["action_mask"],
+                                      env.action_masks() if mask is None else mask)
     assert info["success"] == (info["gat"] < np.inf)   # inf until the goal is reached
     if symbolic:
         assert info["task"] == env.task_name and isinstance(info["task"], str)
@@ -226,8 +234,7 @@ def test_info_keeps_its_keys_when_the_episode_fails(symbolic):
     check_info(info, env, symbolic)
     if symbolic:
         assert info["failure_reason"] == "repair failed: nothing to try"
-    assert info["replan_causes"] == {"action_failed": 0, "temporal_violation": 0,
-                                     "precondition_false": 0, "no_trigger": 1}
+    assert [info[k] for k in CAUSE_KEYS] == [0, 0, 0, 1]  # a REPAIR without a trigger
 
 
 def test_triggers_count_what_trigger_names_name():
@@ -241,9 +248,15 @@ def test_triggers_count_what_trigger_names_name():
     assert "action_failed" in info["trigger_names"] == env.trigger_names
 
 
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("symbolic", [False, True])
-def test_parallel_infos_follow_the_contract_per_agent(symbolic):
-    env = DispatchParallelEnv(RUNNING, stochastic=failing_moves(), symbolic_info=symbolic)
+def test_parallel_infos_follow_the_contract_per_agent(symbolic, mode):
+    """Per agent the single-agent info; the agent's mask once: in the observation in "dict"
+    mode (not in the info, for torchrl), in the info in "flat" mode (the observation is a
+    Box)."""
+    env = DispatchParallelEnv(RUNNING, stochastic=failing_moves(), symbolic_info=symbolic,
+                              observation_mode=mode)
+    in_info = mode == "flat"
     agent_keys = {"conflict"} | ({"conflict_action"} if symbolic else set())
     rng = np.random.default_rng(0)
     conflicts = 0
@@ -252,12 +265,16 @@ def test_parallel_infos_follow_the_contract_per_agent(symbolic):
         while True:
             for agent in env.agents:
                 info = infos[agent]
-                assert set(info) - agent_keys == set(INFO_TYPES) | (
-                    SYMBOLIC if symbolic else set())
+                assert ("action_mask" in info) is in_info
                 assert agent_keys <= set(info) and type(info["conflict"]) is int
+                mask = env.action_mask(agent)
                 check_info({k: v for k, v in info.items() if k not in agent_keys},
-                           env.dispatch_env, symbolic, mask=env.action_mask(agent))
-                np.testing.assert_array_equal(obs[agent]["action_mask"], info["action_mask"])
+                           env.dispatch_env, symbolic, mask=mask, has_mask=in_info)
+                if mode == "dict":
+                    np.testing.assert_array_equal(obs[agent]["action_mask"], mask)
+                else:  # the Box starts with the mask (as 0.0/1.0)
+                    np.testing.assert_array_equal(obs[agent][:env.REPAIR + 1], mask)
+                np.testing.assert_array_equal(env.action_masks()[agent], mask)
                 conflicts += info["conflict"]
                 if symbolic:
                     assert (info["conflict_action"] is None) == (not info["conflict"])
@@ -265,7 +282,7 @@ def test_parallel_infos_follow_the_contract_per_agent(symbolic):
                 break
             actions = {}
             for agent in env.agents:
-                allowed = np.flatnonzero(obs[agent]["action_mask"][:env.REPAIR])
+                allowed = np.flatnonzero(env.action_mask(agent)[:env.REPAIR])
                 actions[agent] = int(rng.choice(allowed)) if len(allowed) else env.REPAIR
             obs, _, _, _, infos = env.step(actions)
             if not env.agents:

@@ -33,12 +33,14 @@ def _masked_random(rng: np.random.Generator, mask) -> int:
     return int(rng.choice(np.flatnonzero(np.asarray(mask))))
 
 
+CAUSE_KEYS = {"replan_causes_action_failed", "replan_causes_temporal_violation",
+              "replan_causes_precondition_false", "replan_causes_no_trigger"}
+
+
 def _numeric(value) -> bool:
     """An info entry a vector env or a replay buffer can stack: a number or an array of
-    numbers, or a dict of those."""
-    if isinstance(value, dict):
-        return all(_numeric(v) for v in value.values())
-    return np.asarray(value).dtype.kind in "biuf"
+    numbers (not a dict: torchrl cannot make a tensor of one)."""
+    return not isinstance(value, dict) and np.asarray(value).dtype.kind in "biuf"
 
 
 # --- torchrl ---------------------------------------------------------------------------------
@@ -65,11 +67,6 @@ def test_torchrl_gym_env_with_the_action_mask_transform():
     assert torch.isfinite(td["next", "reward"]).all()
 
 
-@pytest.mark.xfail(strict=True, raises=(TypeError, RuntimeError), reason=(
-    "contract (wt-api): torchrl's PettingZooWrapper turns every info entry into a tensor "
-    "(a dict such as replan_causes fails) and drops the mask from the observation only, so "
-    "an action_mask in both the observation and the info breaks its reset; remove this "
-    "marker when the parallel env's info is flat and holds the mask once"))
 def test_torchrl_pettingzoo_wrapper_with_the_mask():
     pytest.importorskip("torchrl")
     import torch
@@ -79,14 +76,24 @@ def test_torchrl_pettingzoo_wrapper_with_the_mask():
 
     torch.manual_seed(0)
     env = PettingZooWrapper(parallel_env(task=TASK), use_mask=True)
-    td = env.rollout(50)
+    td = env.rollout(50)  # random actions drawn from each agent's masked action spec
     steps = td.batch_size[0]
     assert 1 <= steps <= 50
+    if steps < 50:  # rollout stops at the end of the episode
+        assert bool(td["next", "done"][-1])
     for group in env.group_map:
         mask = td[group, "action_mask"].bool()
         assert mask.shape[-1] == N_ACTIONS
+        assert not mask.all(), "the mask masks something (other robots' nodes at least)"
         assert mask.gather(-1, td[group, "action"].unsqueeze(-1)).all()
         assert torch.isfinite(td["next", group, "reward"]).all()
+        # the info reached torchrl as tensors, one number per key: the env saw no masked
+        # action, and the mask is not a second time in the info
+        info = td["next", group, "info"]
+        assert CAUSE_KEYS <= set(info.keys()) and "action_mask" not in info.keys()
+        assert not info["invalid_action"].any()
+        causes = sum(info[key] for key in CAUSE_KEYS)
+        torch.testing.assert_close(causes, info["replans"])
 
 
 # --- tianshou --------------------------------------------------------------------------------
@@ -163,8 +170,9 @@ def test_minari_data_collector_records_masks_and_infos(tmp_path, monkeypatch):
         assert mask.shape == (len(actions) + 1, N_ACTIONS)
         assert mask[np.arange(len(actions)), episode.actions].all()
         np.testing.assert_array_equal(episode.infos["action_mask"], mask)
-        assert set(episode.infos["replan_causes"]) == {
-            "action_failed", "temporal_violation", "precondition_false", "no_trigger"}
+        assert CAUSE_KEYS <= set(episode.infos)
+        for key in CAUSE_KEYS:  # one int per step, reset's included
+            assert episode.infos[key].shape == (len(actions) + 1,)
         assert not episode.infos["invalid_action"].any()
     assert dataset.recover_environment().spec.id == DELIVERY_ID
 
@@ -296,9 +304,9 @@ def test_gymnasium_async_vector_env_returns_numeric_infos():
     for key, value in infos.items():
         assert _numeric(value), key
     assert infos["action_mask"].shape == (2, N_ACTIONS)
-    # gymnasium adds "_key" flags (which sub-env set the entry) beside each entry
-    assert {k for k in infos["replan_causes"] if not k.startswith("_")} == {
-        "action_failed", "temporal_violation", "precondition_false", "no_trigger"}
+    assert CAUSE_KEYS <= set(infos)
+    for key in CAUSE_KEYS:
+        assert infos[key].shape == (2,) and infos[key].dtype.kind == "i"
     assert not any(math.isnan(v) for v in infos["clock"])
     # the same episodes as the sync vector env's, seed for seed
     sync_history, _ = _vector_run("sync")

@@ -49,14 +49,20 @@ class DispatchParallelEnv(ParallelEnv):
     0.0/1.0 first, ``action_mask`` sorting before ``observation``, then the observation's
     keys in alphabetical order, each flattened in C order), so that SuperSuit's observation
     wrappers and ``pettingzoo_env_to_vec_env_v1`` apply; the mask is then in
-    ``info[agent]["action_mask"]`` and :meth:`action_mask`.
+    ``info[agent]["action_mask"]`` (SuperSuit's vector envs pass infos on, and
+    :class:`~planexec_env.envs.sb3.VecActionMasks` reads it there) and :meth:`action_mask`.
 
     ## Info (per agent)
-    :class:`DispatchEnv`'s Info (numbers only, the same keys from ``reset`` on), with the
-    agent's own ``action_mask`` and ``invalid_action``, and ``conflict`` (int: 1 when the
-    agent's dispatch was dropped because an earlier dispatch of the step made it invalid,
-    else 0). With ``symbolic_info=True``, DispatchEnv's symbolic entries and
-    ``conflict_action`` (the dropped dispatch's ground action, str, or None).
+    :class:`DispatchEnv`'s Info (numbers only, flat, the same keys from ``reset`` on: the
+    replanning causes are the four ``replan_causes_<cause>`` ints), with the agent's own
+    ``invalid_action`` and ``conflict`` (int: 1 when the agent's dispatch was dropped because
+    an earlier dispatch of the step made it invalid, else 0). The agent's mask is in one place
+    only: in "dict" mode in the observation's ``action_mask`` and not in the info (torchrl's
+    ``PettingZooWrapper(..., use_mask=True)`` takes the mask out of the observation and
+    breaks on a second one in the info); in "flat" mode in ``info["action_mask"]`` (np.int8).
+    :meth:`action_mask` and :meth:`action_masks` give it in both modes. With
+    ``symbolic_info=True``, DispatchEnv's symbolic entries and ``conflict_action`` (the
+    dropped dispatch's ground action, str, or None).
 
     ## Rewards
     The team reward of :class:`DispatchEnv`'s reward for the joint step, to every agent, plus
@@ -218,7 +224,7 @@ class DispatchParallelEnv(ParallelEnv):
 
     def action_mask(self, agent: str) -> np.ndarray:
         """The agent's action mask in the current state (np.int8, 1 = allowed; a copy): the
-        observation's ``action_mask`` in "dict" mode, ``info["action_mask"]`` in both."""
+        observation's ``action_mask`` in "dict" mode, ``info["action_mask"]`` in "flat"."""
         return self._agent_mask(agent, self._env.current_mask())
 
     def action_masks(self) -> Dict[str, np.ndarray]:
@@ -294,8 +300,15 @@ class DispatchParallelEnv(ParallelEnv):
 
     def _agent_info(self, info: dict, agent: str, invalid: bool,
                     conflict: Optional[int]) -> dict:
-        out = {**info, "action_mask": self._agent_mask(agent, self._env.current_mask()),
-               "invalid_action": invalid, "conflict": int(conflict is not None)}
+        """The agent's info: the shared one with its own ``invalid_action`` and
+        ``conflict``; its mask once, beside the observation ("dict") or here ("flat")."""
+        out = dict(info)
+        if self.observation_mode == "flat":
+            out["action_mask"] = self._agent_mask(agent, self._env.current_mask())
+        else:  # torchrl's PettingZooWrapper breaks on a mask in both obs and info
+            del out["action_mask"]
+        out["invalid_action"] = invalid
+        out["conflict"] = int(conflict is not None)
         if self._env.symbolic_info:
             graph = self._env.symbolic().graph
             out["conflict_action"] = None if conflict is None else \

@@ -5,9 +5,10 @@ route to Stable-Baselines3 (SuperSuit's ``pettingzoo_env_to_vec_env_v1`` and
 ``concat_vec_envs_v1(..., base_class="stable_baselines3")``, as in PettingZoo's SB3
 tutorials) makes a VecEnv with one slot per agent whose ``env_method`` reaches no env, so
 the mask has to come from what the VecEnv returns: each agent's ``info["action_mask"]``
-(:class:`~planexec_env.envs.parallel.DispatchParallelEnv` puts it there in both observation
-modes). :class:`VecActionMasks` keeps the masks of the last ``reset``/``step`` and serves
-them::
+(:class:`~planexec_env.envs.parallel.DispatchParallelEnv` puts it there with
+``observation_mode="flat"``, the mode SuperSuit's wrappers need; in "dict" mode the mask is
+in the observation only). :class:`VecActionMasks` keeps the masks of the last
+``reset``/``step`` and serves them::
 
     import supersuit as ss
     from sb3_contrib import MaskablePPO
