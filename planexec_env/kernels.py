@@ -38,7 +38,7 @@ def _bit(bitset_bytes, i):
     return (bitset_bytes[i >> 3] >> (i & 7)) & 1
 
 
-@njit(cache=True)
+@njit("boolean(int8[::1], int64[::1], int64[::1], int64)", cache=True)
 def _all_happened(status, ptr, idx, i):
     """Whether every node in row ``i`` of a CSR adjacency has happened: it is not pending (a
     start node is executing or done, an end or instant node done). A start that happened
@@ -49,7 +49,7 @@ def _all_happened(status, ptr, idx, i):
     return True
 
 
-@njit(cache=True)
+@njit("boolean(float64, int64, float64)", cache=True)
 def _compare(v, op, c):
     if op == 0:
         return v <= c
@@ -73,7 +73,7 @@ def pack(parts) -> np.ndarray:
                           [np.ravel(p).astype(np.int64) for p in parts])
 
 
-@njit(cache=True)
+@njit("int64[::1](int64[::1], int64)", cache=True)
 def _part(packed, k):
     return packed[packed[k]:packed[k + 1]]
 
@@ -221,7 +221,7 @@ def observe_beliefs(state, tables, rates, bits, nbytes, time):
             rho[i] = rates[0, r] + (last_value[i] - rates[0, r]) * decay
 
 
-@njit(cache=True)
+@njit("void(float64[:, ::1], float64[::1], float64[::1])", cache=True)
 def _relax(d, col, row):
     """``d[i, j] = min(d[i, j], col[i] + row[j])`` in place, ties to the new value as
     ``np.minimum`` does (``col`` and ``row`` are copies, read before any write)."""
@@ -236,7 +236,7 @@ def _relax(d, col, row):
                 d[i, j] = x
 
 
-@njit(cache=True)
+@njit("boolean(float64[:, ::1], int64, int64, float64, float64)", cache=True)
 def _stn_edge(d, u, v, w, tol):
     """Adds the edge ``u -> v`` of weight ``w`` to the shortest-path matrix ``d`` in place
     (``d = min(d, d[:, u] + w + d[v, :])``, the column and row read before any write, ties to
@@ -250,7 +250,7 @@ def _stn_edge(d, u, v, w, tol):
     return True
 
 
-@njit(cache=True)
+@njit("boolean(float64[:, ::1], int64, int64, float64, float64, float64)", cache=True)
 def stn_add_constraint(d, u, v, lb, ub, tol):
     """``lb <= t(v) - t(u) <= ub`` into the shortest-path matrix ``d``; whether it stays
     consistent."""

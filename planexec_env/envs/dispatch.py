@@ -3,23 +3,25 @@
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Dict, List, Optional, Sequence, Set, Tuple, Union, cast
+from typing import (Callable, Dict, Iterable, List, Optional, Sequence, Set, Tuple, Union,
+                    cast)
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..planning import PlanCache, PlannerResult, plan_task
+from ..planning import PlanCache, PlannerResult, cached_plan, plan_task
 from ..planning.reference import shipped_plan
-from ..plans.graph import build_plan_graph
 from ..plans.time_triggered import TimeTriggeredPlan
 from ..sim import EXECUTING, Executor, GroundModel, ReplanRepairer, StochasticModel
 from ..task import Task, load_task, sexpr
 from ..task.model import bitset
 from ..task.reachability import goal_loss
 from .observation import ObservationLayout, build_observation
+from .summary import TaskSummary
 
 #: DispatchEnv's ``repair_when`` settings (see its Action Space)
 REPAIR_WHEN = ("always", "needed")
@@ -256,7 +258,12 @@ class DispatchEnv(gym.Env):
     initial_planner: the planner of the plan an episode starts from ("best": the best of eight
     LPG-td seeds, then action elimination; computed once per task and cached); initial_plans:
     ``{problem file: plan file}``, plans to start from instead (the shipped suites' reference
-    plans; each is checked once, when first used);
+    plans; each is checked once, when first used); task_summaries: ``{problem file:
+    TaskSummary}``, what of a task and its initial plan sizes the spaces, recorded beforehand
+    (the shipped suites' manifests hold theirs): such a task is compiled, its initial plan
+    made or checked and its summary checked against them when a reset first draws it, not at
+    make (the other tasks are compiled and planned at make, planning with a progress bar on
+    stderr);
     plan_time_limit: the planners' wall-clock safety net in seconds (their answers are bounded
     by search effort; a call that reaches this limit is counted in ``info["clock_limited"]``);
     repairer: what REPAIR calls (default: replan with ``planner``); max_nodes, max_props,
@@ -295,7 +302,8 @@ class DispatchEnv(gym.Env):
                  repair_when: str = "always", symbolic_info: bool = False,
                  dynamic: Sequence[str] = (), owner_type: str = "robot",
                  initial_plans: Optional[Dict[str, str]] = None,
-                 observation_mode: str = "dict"):
+                 observation_mode: str = "dict",
+                 task_summaries: Optional[Dict[str, TaskSummary]] = None):
         if not tasks and generator is None:
             raise ValueError("give tasks=[(name, domain, problem), ...] or a generator")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -338,30 +346,41 @@ class DispatchEnv(gym.Env):
                              f"{plan_time_limit!r}")
         self._models: Dict[str, GroundModel] = {}
         self._task_cache: Dict[Tuple[str, str], Task] = {}
+        self.owner_type = owner_type
         sources = [(d, p) for _, d, p in self.tasks]
         if generator is not None:
             _, domain, problem = generator(0)
             sources.append((domain, problem))
-        samples = [self._load(d, p) for d, p in sources]
-        self._schemas = list(schemas) if schemas is not None else sorted(
-            {a.schema for t in samples for a in t.actions})
+        # a task with a recorded summary is compiled (and its initial plan checked) when a
+        # reset first draws it; the others now, summarised from their task and initial plan
+        known = {str(k): v for k, v in (task_summaries or {}).items()}
+        unique = list(dict.fromkeys(sources))
+        self._unchecked: Dict[str, TaskSummary] = {str(p): known[str(p)] for _, p in unique
+                                                  if str(p) in known}
+        samples = {(d, p): self._load(d, p) for d, p in unique if str(p) not in known}
+        every_schema = {a.schema for t in samples.values() for a in t.actions} | {
+            s for t in self._unchecked.values() for s in t.schemas}
+        self._schemas = list(schemas) if schemas is not None else sorted(every_schema)
         # read and checked once, here: a bad model fails at make, not at reset
+        domains = [t.domain_pddl for t in samples.values()] + [
+            _read_text(d) for d, p in unique if str(p) in known]
         self._stochastic_source = StochasticModel.resolve(
-            stochastic, {a.schema for t in samples for a in t.actions},
-            declared_predicates(samples))
-        self.owner_type = owner_type
-        robots_seen = max((len(t.objects_of_type(owner_type)) for t in samples), default=0)
-        plans = [_plan_of(self._initial_plan(t, p)) for t, (_, p) in zip(samples, sources)]
-        plan_nodes = 1 + 2 * max((len(p.steps) for p in plans), default=1)
+            stochastic, every_schema, declared_predicates(domains))
+        plans = self._initial_results(samples)
+        self._summaries = [self._unchecked[str(p)] if str(p) in known else
+                           TaskSummary.of(samples[(d, p)], _plan_of(plans[(d, p)]), owner_type)
+                           for d, p in unique]
+        stats = self._summaries
+        plan_nodes = 1 + 2 * max((t.plan_steps for t in stats), default=1)
         if max_edges is None:
-            max_edges = max(128, 2 * max((len(build_plan_graph(t, p).edges)
-                                          for t, p in zip(samples, plans)), default=0))
+            max_edges = max(128, 2 * max((t.plan_edges for t in stats), default=0))
         self.layout = ObservationLayout(
             max_nodes=max_nodes or max(64, 2 * plan_nodes),
-            max_props=max_props or max(t.num_props for t in samples),
-            max_fluents=max_fluents or max(1, max(t.num_fluents for t in samples)),
-            max_deadlines=max_deadlines or max(1, max(len(t.tils) for t in samples)),
-            schemas=self._schemas, robots=robots or max(1, robots_seen),
+            max_props=max_props or max(t.props for t in stats),
+            max_fluents=max_fluents or max(1, max(t.fluents for t in stats)),
+            max_deadlines=max_deadlines or max(1, max(t.tils for t in stats)),
+            schemas=self._schemas,
+            robots=robots or max(1, max((len(t.owners) for t in stats), default=0)),
             max_edges=int(max_edges))
         self.max_nodes = self.layout.max_nodes
         self.WAIT = self.max_nodes
@@ -389,13 +408,23 @@ class DispatchEnv(gym.Env):
                 "max_edges": L.max_edges}
 
     def loaded_tasks(self) -> List[Task]:
-        """The compiled tasks the env holds, in load order: those of ``tasks``, the
+        """The compiled tasks the env holds, in load order: those of ``tasks`` (but those
+        with a recorded summary, which are compiled when a reset first draws them), the
         generator's seed-0 sample (which sized the layout), then any drawn since.
 
         Returns:
             list[Task]: a new list (the tasks themselves are shared, not copies).
         """
         return list(self._task_cache.values())
+
+    def task_summaries(self) -> List[TaskSummary]:
+        """What sized the layout, of each task of ``tasks`` and the generator's seed-0
+        sample, in that order (recorded ones included; see ``task_summaries``).
+
+        Returns:
+            list[TaskSummary]: a new list.
+        """
+        return list(self._summaries)
 
     # --- tasks ----------------------------------------------------------------------------
 
@@ -409,6 +438,28 @@ class DispatchEnv(gym.Env):
         if task.content_hash not in self._models:
             self._models[task.content_hash] = GroundModel(task, self._stochastic_source)
         return self._models[task.content_hash]
+
+    def _initial_results(self, tasks: Dict[Tuple[str, str], Task]
+                       ) -> Dict[Tuple[str, str], PlannerResult]:
+        """The initial plans of ``{(domain, problem): task}``, with a progress bar on stderr
+        while some of them (no shipped plan, none cached) call the planner."""
+        todo = [k for k, t in tasks.items() if str(k[1]) not in self.initial_plans
+                and cached_plan(t, self.initial_planner) is None]
+        bar = None
+        if todo:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(todo), unit="task", file=sys.stderr, dynamic_ncols=True,
+                       desc=f"planexec: planning initial plans ({self.initial_planner}, "
+                            f"cached for later)")
+        plans = {}
+        for key, task in tasks.items():
+            plans[key] = self._initial_plan(task, key[1])
+            if bar is not None and key in todo:
+                bar.update()
+        if bar is not None:
+            bar.close()
+        return plans
 
     def _initial_plan(self, task: Task, problem_file: Optional[str] = None) -> PlannerResult:
         """The shipped reference plan of ``problem_file`` (``initial_plans``), else the
@@ -442,7 +493,18 @@ class DispatchEnv(gym.Env):
         self.task_name = source[0]
         task = self._load(source[1], source[2])
         self.task = task
-        initial = self._initial_plan(task, source[2])
+        recorded = self._unchecked.get(str(source[2]))
+        if recorded is None:
+            initial = self._initial_plan(task, source[2])
+        else:  # first drawn: planned with a progress note (when it is), checked
+            initial = self._initial_results({(source[1], source[2]): task})[
+                (source[1], source[2])]
+            actual = TaskSummary.of(task, _plan_of(initial), self.owner_type)
+            if actual != recorded:
+                raise ValueError(f"task {self.task_name}: its files give {actual}, but its "
+                                 f"recorded summary is {recorded}: the summary is stale "
+                                 f"(regenerate it from the files)")
+            del self._unchecked[str(source[2])]
         self.executor = Executor(task, self._model(task), self.np_random, self.repairer,
                                  threshold=self.threshold)
         self.executor.max_nodes = self.max_nodes  # a repair returns no longer plan
@@ -785,17 +847,22 @@ def _times_text(head: str, times: Sequence[float]) -> str:
     return f"{head}{'s' if len(times) > 1 else ''} at {', '.join(f'{t:g}' for t in times)}"
 
 
-def declared_predicates(tasks: Sequence[Task]) -> Optional[Set[str]]:
-    """The predicate names the tasks' domains declare (a stochastic model naming another one
+def declared_predicates(domains: Iterable[str]) -> Optional[Set[str]]:
+    """The predicate names the domain texts declare (a stochastic model naming another one
     is refused when the env is made, not at the first reset); None when a domain declares no
     ``:predicates`` section (nothing to check against)."""
     names: Set[str] = set()
-    for text in sorted({t.domain_pddl for t in tasks}):
+    for text in sorted(set(domains)):
         try:
             names.update(sexpr.predicates(cast(List[sexpr.SExpr], sexpr.parse(text, "domain"))))
         except KeyError:
             return None
     return names
+
+
+def _read_text(path: str) -> str:
+    """A domain file's text, as :func:`~planexec_env.task.load_task` reads it."""
+    return Path(path).read_text()
 
 
 def checked_action(action, space: spaces.Discrete) -> int:

@@ -89,10 +89,8 @@ class DispatchParallelEnv(ParallelEnv):
         self.observation_mode = observation_mode
         # the shared env observes Dicts; the agents' observations are built from them
         self._env = DispatchEnv(*args, **kwargs)
-        owner_type = self._env.owner_type
         self.render_mode = self._env.render_mode
-        samples = self._env.loaded_tasks()
-        names = [tuple(t.objects_of_type(owner_type)) for t in samples]
+        names = [t.owners for t in self._env.task_summaries()]  # the tasks' owner_type objects
         if len(set(names)) == 1 and names[0]:
             self.possible_agents = list(names[0])
         else:  # tasks with other robot names: generic agent names by object order

@@ -55,11 +55,11 @@ def plan_task(task, planner: Union[str, Planner] = DEFAULT_PLANNER, time_limit: 
     if isinstance(planner, str):
         planner = make_planner(planner)
     cache = cache if cache is not None else default_cache()
-    key = cache_key(task.content_hash, planner.name, {**planner.settings(), "epsilon": epsilon})
+    key = _key(task, planner, epsilon)
     if use_cache:
-        hit = cache.get(key)
+        hit = cached_plan(task, planner, cache=cache, epsilon=epsilon)
         if hit is not None:
-            return replace(hit, time=0.0, cached=True)
+            return hit
     result = planner.solve_pddl(task.domain_pddl, task.problem_pddl, time_limit, epsilon)
     if result.solved and result.plan is not None:  # a SOLVED result has a plan
         try:
@@ -75,7 +75,23 @@ def plan_task(task, planner: Union[str, Planner] = DEFAULT_PLANNER, time_limit: 
     return result
 
 
+def cached_plan(task, planner: Union[str, Planner] = DEFAULT_PLANNER, *,
+                cache: Optional[PlanCache] = None,
+                epsilon: float = DEFAULT_EPSILON) -> Optional[PlannerResult]:
+    """What :func:`plan_task` would return from the plan cache without planning (marked
+    ``cached``), or None when it would call the planner."""
+    if isinstance(planner, str):
+        planner = make_planner(planner)
+    cache = cache if cache is not None else default_cache()
+    hit = cache.get(_key(task, planner, epsilon))
+    return None if hit is None else replace(hit, time=0.0, cached=True)
+
+
+def _key(task, planner: Planner, epsilon: float) -> str:
+    return cache_key(task.content_hash, planner.name, {**planner.settings(), "epsilon": epsilon})
+
+
 __all__ = ["BestPlanner", "DEFAULT_EPSILON", "DEFAULT_INITIAL_PLANNER", "DEFAULT_PLANNER",
            "FastDownwardPlanner", "KairosPlanner", "LPGPlanner", "PLANNERS", "PortfolioPlanner",
            "PlanCache", "PlanStatus", "PlanStep", "PlannerResult", "TimeTriggeredPlan",
-           "make_planner", "plan_task", "separate"]
+           "cached_plan", "make_planner", "plan_task", "separate"]

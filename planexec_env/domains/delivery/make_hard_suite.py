@@ -37,6 +37,7 @@ from ...task.loader import cache_dir
 from . import DOMAIN_FILE, HERE, STOCHASTIC_HARD
 from .generator import generate
 from .make_suite import check_plan_valid, record, reference
+from .suite import write_summaries
 
 TEST_SEED, TRAIN_SEED = 30_2026, 31_2026
 TEST_SIZE, TRAIN_SIZE = 40, 200
@@ -122,6 +123,7 @@ def build_test_split(count: int, settings: dict, jobs: int = 1) -> dict:
                 "reference_search": ReferenceSearch(**settings).settings(),
                 "clock_limited": clock, "tasks": tasks}
     (HARD_DIR / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+    write_summaries(HARD_DIR)
     return manifest
 
 

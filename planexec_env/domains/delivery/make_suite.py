@@ -12,9 +12,12 @@ elimination, then the task again with its orders due earlier, until the relaxati
 bound stops it). It is shipped as ``suite/plans/NAME.plan`` and is the env's initial plan for
 that task, so that episodes start from the plan the deadlines were set by (and no planner
 runs at the first reset). ``manifest.json`` records every parameter, each task's best known
-makespan, the lower bound and the gap.
+makespan, the lower bound and the gap; ``summaries.json`` what of each task and its plan
+sizes an env's spaces (so that an env compiles a task only when a reset draws it).
 
     python -m planexec_env.domains.delivery.make_suite [--seeds N] [--rounds K]
+    python -m planexec_env.domains.delivery.make_suite --summaries   # only summaries.json,
+                                                                     # of both shipped suites
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from ...planning.validate import check_texts
 from ...task import load_task
 from . import DOMAIN_FILE, SUITE_DIR
 from .generator import DeliveryProblem, generate
+from .suite import write_summaries
 
 MASTER_SEED = 2026
 DEADLINE_FACTOR = 1.5
@@ -91,7 +95,16 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=16, help="LPG-td seeds per search")
     parser.add_argument("--rounds", type=int, default=6, help="tightening rounds at most")
+    parser.add_argument("--summaries", action="store_true",
+                        help="only rewrite summaries.json of the paper suite and the hard tier")
     args = parser.parse_args(argv)
+    if args.summaries:
+        from .suite import HARD_DIR
+
+        for folder in (SUITE_DIR, HARD_DIR):
+            write_summaries(folder)
+            print(f"{folder / 'summaries.json'} written")
+        return
 
     SUITE_DIR.mkdir(exist_ok=True)
     for old in list(SUITE_DIR.glob("*.pddl")) + list((SUITE_DIR / PLAN_DIR).glob("*.plan")):
@@ -125,6 +138,7 @@ def main(argv=None) -> None:
     manifest["tasks"] = tasks
     manifest["clock_limited"] = search.clock_limited
     (SUITE_DIR / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+    write_summaries(SUITE_DIR)
     print(f"{len(tasks)} tasks written to {SUITE_DIR} ({search.clock_limited} planner calls "
           f"met their wall-clock safety net)")
 

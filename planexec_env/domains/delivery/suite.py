@@ -38,6 +38,9 @@ class SuiteEntry:
         deadline: the orders' due time, when they share one.
         plan_file: its reference plan (the env's initial plan), or None: planned at reset.
         best_makespan, lower_bound: the reference plan's makespan and a proven lower bound.
+        summary: what of the task and its reference plan sizes an env's spaces
+            (:class:`~planexec_env.envs.summary.TaskSummary`'s JSON record), or None; an env
+            over the suite then compiles the task only when a reset first draws it.
     """
 
     name: str
@@ -49,6 +52,7 @@ class SuiteEntry:
     plan_file: Optional[str] = None
     best_makespan: Optional[float] = None
     lower_bound: Optional[float] = None
+    summary: Optional[dict] = None
 
     @property
     def orders(self) -> Optional[int]:
@@ -97,7 +101,12 @@ def load_suite(name: Optional[str] = "paper", split: Optional[str] = None) -> Li
 def _entries(manifest_file: str) -> Tuple[SuiteEntry, ...]:
     folder = Path(manifest_file).parent
     manifest = json.loads(Path(manifest_file).read_text())
-    return tuple(entry_of(t, folder) for t in manifest["tasks"])
+    try:
+        recorded = json.loads((folder / SUMMARIES).read_text())
+    except FileNotFoundError:
+        recorded = {}
+    return tuple(entry_of({"summary": recorded.get(t["name"]), **t}, folder)
+                 for t in manifest["tasks"])
 
 
 def entry_of(record: dict, folder: Path) -> SuiteEntry:
@@ -107,7 +116,40 @@ def entry_of(record: dict, folder: Path) -> SuiteEntry:
                       record.get("params", {}), record.get("deadline"),
                       plan_file=None if plan is None else str(folder / plan),
                       best_makespan=record.get("best_makespan"),
-                      lower_bound=record.get("lower_bound"))
+                      lower_bound=record.get("lower_bound"), summary=record.get("summary"))
+
+
+def summaries(entries: List[SuiteEntry]) -> List[dict]:
+    """Each entry's :class:`~planexec_env.envs.summary.TaskSummary` record, from its compiled
+    task and reference plan (what a manifest's ``summary`` records hold)."""
+    from ...envs.summary import TaskSummary
+    from ...planning.reference import shipped_plan
+
+    out = []
+    for e in entries:
+        if e.plan_file is None:
+            raise ValueError(f"{e.name}: no reference plan to summarise")
+        task = e.task()
+        plan = shipped_plan(task, e.plan_file).plan
+        assert plan is not None  # a shipped plan is a solved result
+        out.append(TaskSummary.of(task, plan).to_json())
+    return out
+
+
+#: each shipped suite's task summaries, beside its manifest: ``{task name: record}``
+SUMMARIES = "summaries.json"
+
+
+def write_summaries(folder: Path) -> None:
+    """Records the summary of each task of the manifest in ``folder`` in its
+    :data:`SUMMARIES` file, one task a line (make_suite and make_hard_suite call it after
+    writing the tasks; ``python -m planexec_env.domains.delivery.make_suite --summaries``
+    refreshes both shipped suites')."""
+    entries = list(_entries(str(Path(folder) / "manifest.json")))
+    lines = [f" {json.dumps(e.name)}: {json.dumps(s)}"
+             for e, s in zip(entries, summaries(entries))]
+    (Path(folder) / SUMMARIES).write_text("{\n" + ",\n".join(lines) + "\n}\n")
+    _entries.cache_clear()
 
 
 _TIL_DELETE = re.compile(r"\(\s*at\s+[-+]?\d[\d.]*\s+\(\s*not\b", re.IGNORECASE)
@@ -148,3 +190,4 @@ def _goal_count(text: str, source: Path) -> int:
         raise ValueError(f"{source}: not a PDDL problem file (no :goal)") from None
     return sum(1 for c in sexpr.conjuncts(goal[1] if len(goal) > 1 else None)
                if isinstance(c, list) and c and c[0] != "not")
+
