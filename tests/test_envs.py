@@ -342,13 +342,12 @@ def test_wait_is_masked_when_it_could_only_end_the_episode():
 
 
 def test_rendering_degrades_gracefully_on_a_domain_without_waypoints():
-    """The doors domain (tests/data/concurrency) has rooms and doors, no waypoints or
+    """The doors domain (planexec_env/domains/doors) has rooms and doors, no waypoints or
     machines: both render modes still draw (the map panel without a layout)."""
-    from pathlib import Path
-
+    from planexec_env.domains import doors
     from planexec_env.envs.dispatch import DispatchEnv
 
-    data = Path(__file__).parent / "data" / "concurrency"
+    data = doors.HERE
     for mode in ("ansi", "rgb_array"):
         env = DispatchEnv([("doors", str(data / "domain.pddl"), str(data / "problem.pddl"))],
                           stochastic=None, render_mode=mode)

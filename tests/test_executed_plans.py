@@ -4,15 +4,14 @@ In a deterministic world (no failures, nominal durations, no exogenous events) a
 executive runs a plan of the task without a replanning trigger, and the timeline the world
 ran (:func:`planexec_env.sim.timeline.executed_plan`: every action at its actual start, with
 its actual duration, across repairs) solves the task's original problem by unified-planning's
-validator. Checked on a domain with required concurrency (``tests/data/concurrency``: a robot
-passes a door only while another robot holds it open) and on the 39 paper-suite tasks, for RO
+validator. Checked on a domain with required concurrency (``planexec_env/domains/doors``: a
+robot passes a door only while another robot holds it open) and on the 39 paper-suite tasks, for RO
 and RP, and for the repairers of the macro and repairing-tree baselines.
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
-from pathlib import Path
 from types import SimpleNamespace
 from typing import Dict, List, Tuple
 
@@ -27,10 +26,11 @@ from planexec_env.planning.validate import validate, validate_texts
 from planexec_env.sim.repair import RepairRequest, RepairResult
 from planexec_env.sim.timeline import executed_intervals, executed_plan, validate_executed
 from planexec_env.sim.world import WorldEvent
+from planexec_env.domains import doors
 from planexec_env.task import load_task
 from planexec_env.task.writer import problem_text
 
-DOORS = Path(__file__).parent / "data" / "concurrency"
+DOORS = doors.HERE
 DOORS_TASK = ("doors", str(DOORS / "domain.pddl"), str(DOORS / "problem.pddl"))
 POLICIES = ("ro", "rp")
 SUITE = [e.name for e in load_suite("paper")]

@@ -248,8 +248,8 @@ class DispatchEnv(gym.Env):
     (:class:`~planexec_env.envs.parallel.DispatchParallelEnv`) calls :meth:`apply` once per
     agent's action between one :meth:`begin_step` and one :meth:`end_step`, reading
     :meth:`current_mask` (cached, read-only) and :attr:`terminated` in between;
-    :meth:`loaded_tasks` gives the compiled tasks (its agents are a task's ``owner_type``
-    objects).
+    :meth:`task_summaries` gives each task's ``owner_type`` objects (its agents) and
+    :meth:`loaded_tasks` the tasks compiled so far.
 
     ## Arguments
     tasks: ``[(name, domain_file, problem_file)]`` to draw from; generator: ``seed -> (name,
