@@ -272,8 +272,9 @@ class DispatchEnv(gym.Env):
     another env's ``layout_kwargs()`` so that one policy serves both); max_edges: the plan
     graph keys' rows (None: ``max(128, 2 * most edges of an initial plan)``; 0: no plan graph
     keys, the observation of earlier versions); threshold: the mask's belief
-    threshold; reward: a RewardConfig; max_steps, time_limit: truncation; render_mode: "ansi" or
-    "rgb_array"; repair_when: "always" (default) or "needed" (see Action Space); symbolic_info: add
+    threshold; reward: a RewardConfig; max_steps, time_limit: truncation; render_mode: "ansi",
+    "rgb_array" or "human" (see :meth:`render`);
+    repair_when: "always" (default) or "needed" (see Action Space); symbolic_info: add
     the SymbolicView, the task name, the failure reason and the trigger names to ``info``
     (default False: see Info); observation_mode: "dict" (default) or "flat" (one float32 Box, see
     Observation Space); dynamic: predicates to keep in the compiled task although no
@@ -283,9 +284,10 @@ class DispatchEnv(gym.Env):
     by default.
     """
 
-    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
+    metadata = {"render_modes": ["ansi", "rgb_array", "human"], "render_fps": 4}
 
     _mask_key = None    # the state the cached action mask was computed in
+    _window = None      # render_mode="human": its HumanWindow
     _repaired_key = None  # the executor state the last REPAIR left
 
     def __init__(self, tasks: Optional[Sequence[TaskSource]] = None, *,
@@ -530,6 +532,8 @@ class DispatchEnv(gym.Env):
         self._last_invalid = False
         self._mask_key = None
         self._repaired_key = None
+        if self.render_mode == "human":
+            self.render()
         return self.observe(), self.step_info()
 
     def step(self, action):
@@ -639,6 +643,8 @@ class DispatchEnv(gym.Env):
         if truncated:
             ex.metrics.failure_reason = "time limit" if ex.now >= self.time_limit \
                 else "step limit"
+        if self.render_mode == "human":  # the single- and the multi-agent step end here
+            self.render()
         return float(reward), self._terminated, truncated
 
     def goal_lost(self, strong: bool = True) -> Optional[str]:
@@ -800,18 +806,33 @@ class DispatchEnv(gym.Env):
         return out
 
     def render(self):
+        """The current state: ``"ansi"``, a text (the task, clock, robots and plan nodes);
+        ``"rgb_array"``, an (H, W, 3) uint8 frame (the map beside the plan's Gantt chart);
+        ``"human"``, that frame in a matplotlib window where a display exists, else the text
+        printed to stdout after a one-time warning (None; reset and every step render
+        too)."""
         if self.render_mode is None:
-            gym.logger.warn("render() without render_mode; pass render_mode='ansi' or "
-                            "'rgb_array' to the constructor")
+            gym.logger.warn("render() without render_mode; pass render_mode='ansi', "
+                            "'rgb_array' or 'human' to the constructor")
             return None
-        from .render import render_ansi, render_rgb
+        if self.executor is None:
+            raise RuntimeError("call reset() before render()")
+        from .render import HumanWindow, render_ansi, render_rgb
 
         if self.render_mode == "ansi":
             return render_ansi(self)
-        return render_rgb(self)
+        if self.render_mode == "rgb_array":
+            return render_rgb(self)
+        if self._window is None:
+            self._window = HumanWindow(self.metadata["render_fps"])
+        self._window.show(self)
+        return None
 
     def close(self):
         self.executor = None
+        if self._window is not None:
+            self._window.close()
+            self._window = None
 
     # --- helpers --------------------------------------------------------------------------
 

@@ -77,7 +77,8 @@ class DispatchParallelEnv(ParallelEnv):
     name as a file name (see :func:`planexec_env.envs.pettingzoo_name`).
     """
 
-    metadata = {"render_modes": ["ansi", "rgb_array"], "name": pettingzoo_name(DISPATCH_ID),
+    metadata = {"render_modes": ["ansi", "rgb_array", "human"],
+                "render_fps": 4, "name": pettingzoo_name(DISPATCH_ID),
                 "is_parallelizable": True}
 
     _mask_at_start: Optional[np.ndarray] = None  # the shared mask the step's actions saw
