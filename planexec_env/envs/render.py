@@ -148,9 +148,10 @@ def draw(env, fig) -> None:
     rows = [n for n in range(1, g.num_nodes) if g.kinds[n] != END]
     for row, n in enumerate(rows):
         start = ex.executed.get(n, g.times[n]) + ex.offset
-        end_node = g.partner[n]
-        if g.kinds[n] == START:
-            end = ex.executed.get(int(end_node), g.times[end_node]) + ex.offset
+        end_node = int(g.partner[n])
+        if g.kinds[n] == START:  # the actual end, else the nominal duration from the start
+            end = ex.executed[end_node] + ex.offset if end_node in ex.executed else \
+                start + g.times[end_node] - g.times[n]
         else:
             end = start + 0.5
         if ex.status[n] == 1:
