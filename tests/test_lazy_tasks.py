@@ -55,6 +55,13 @@ def test_make_compiles_nothing_and_a_reset_compiles_the_task_it_draws():
     assert env.task_summaries() == eager.task_summaries()
 
 
+def same(a: dict, b: dict) -> bool:
+    """Two observations or infos hold equal values (arrays compared element by element)."""
+    return a.keys() == b.keys() and all(
+        np.array_equal(a[k], b[k]) if isinstance(a[k], np.ndarray) else a[k] == b[k]
+        for k in a)
+
+
 def test_lazy_and_eager_envs_give_the_same_episodes():
     lazy = make_delivery_env(task=["delivery_03", "delivery_deadline_01"])
     eager = make_delivery_env(task=["delivery_03", "delivery_deadline_01"],
@@ -77,8 +84,7 @@ def test_lazy_and_eager_envs_give_the_same_episodes():
         a, b = records
         assert len(a) == len(b)
         for x, y in zip(a, b):
-            assert x[0] == y[0] and x[2] == y[2]
-            assert all(np.array_equal(x[1][k], y[1][k]) for k in x[1])
+            assert x[0] == y[0] and same(x[1], y[1]) and same(x[2], y[2])
 
 
 def test_the_multi_agent_env_keeps_the_robots_names():
