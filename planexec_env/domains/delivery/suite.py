@@ -145,6 +145,7 @@ def write_summaries(folder: Path) -> None:
     :data:`SUMMARIES` file, one task a line (make_suite and make_hard_suite call it after
     writing the tasks; ``python -m planexec_env.domains.delivery.make_suite --summaries``
     refreshes both shipped suites')."""
+    _entries.cache_clear()  # the manifest may have just been written
     entries = list(_entries(str(Path(folder) / "manifest.json")))
     lines = [f" {json.dumps(e.name)}: {json.dumps(s)}"
              for e, s in zip(entries, summaries(entries))]
