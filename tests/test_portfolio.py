@@ -8,6 +8,7 @@ import pytest
 
 from planexec_env.planning.reference import shipped_plan
 
+from planexec_env.domains import doors
 from planexec_env.domains.delivery import DOMAIN_FILE
 from planexec_env.domains.delivery.suite import load_suite
 from planexec_env.planning import (BestPlanner, LPGPlanner, PlanCache, PlanStatus,
@@ -18,7 +19,7 @@ from planexec_env.plans.time_triggered import PlanStep
 from planexec_env.planning.validate import check_texts, validate, validate_texts
 from planexec_env.task import load_task
 
-DOORS = Path(__file__).parent / "data" / "concurrency"
+DOORS = doors.HERE
 
 
 # --- action elimination: pure, against brute force ------------------------------------------
