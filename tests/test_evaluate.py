@@ -199,3 +199,34 @@ def test_ray_backend_gives_the_rows_of_the_local_backend(tmp_path):
     assert (summary.ran, summary.errors) == (4, [])
     with ResultsStore(tmp_path / "local.sqlite") as a, ResultsStore(tmp_path / "ray.sqlite") as b:
         assert comparable(a.rows()) == comparable(b.rows())
+
+
+def test_a_model_layout_holds_tasks_of_no_more_of_anything_and_the_same_schemas():
+    from training.evaluate import holds
+
+    model = {"max_nodes": 74, "max_props": 115, "max_fluents": 3, "max_deadlines": 3,
+             "robots": 3, "max_edges": 216, "schemas": ["a", "b"], "repair_when": "needed"}
+    paper = dict(model, max_nodes=66, max_props=100, max_edges=120)
+    paper.pop("repair_when")
+    assert holds(model, paper)
+    assert holds(model, dict(paper, max_nodes=74))  # equal is enough
+    assert not holds(model, dict(paper, max_nodes=75))
+    assert not holds(model, dict(paper, robots=6))
+    assert not holds(model, dict(paper, schemas=["a", "c"]))
+    assert not holds({"schemas": ["a", "b"]}, paper)  # no layout recorded: resize
+
+
+@pytest.mark.parametrize("suite, layout", [("paper", 74), ("hard", None)])
+def test_the_shipped_model_acts_in_eval_on_both_tiers(suite, layout):
+    """The paper tier fits the shipped model's own layout (74 node slots: it runs as trained);
+    the hard tier's 4-6 robot plans do not, so it runs on the suite's layout with its weights
+    resized, and plays an episode to its end."""
+    from training.evaluate import EpisodeRunner, _dispatch_env
+
+    runner = EpisodeRunner(EvalConfig(suite=suite, policies=("learned",), runs=1))
+    _, env = runner.policy("learned")
+    nodes = _dispatch_env(env).layout_kwargs()["max_nodes"]
+    assert nodes == layout if layout else nodes > 74
+    task = runner.config.keys()[0][0]
+    row = runner.run((task, "learned", 0))
+    assert row["steps"] > 0 and (row["success"] or row["failure_reason"])

@@ -199,6 +199,26 @@ def _learned(name: str):
     return _LOADED[name]
 
 
+def holds(layout: Dict[str, object], needed: Dict[str, object]) -> bool:
+    """Whether a model's ``layout`` (its ``env_kwargs``) holds the tasks an env of layout
+    ``needed`` (``layout_kwargs()``) was sized for: as many node slots, propositions,
+    fluents, deadlines, robots and edge rows or more, and the same action schemas. A model
+    runs in its own layout when it holds them (as it was trained), else in ``needed`` with
+    its weights resized (``LearnedPolicy.fit``: a plan-graph model's weights do not depend on
+    the layout)."""
+    sizes = ("max_nodes", "max_props", "max_fluents", "max_deadlines", "robots", "max_edges")
+    if any(k not in layout for k in sizes) or \
+            list(layout.get("schemas", ())) != list(needed["schemas"]):
+        return False
+    return all(int(layout[k]) >= int(needed[k]) for k in sizes)  # type: ignore[call-overload]
+
+
+def _dispatch_env(env):
+    """The DispatchEnv of a Delivery env or of a DispatchParallelEnv."""
+    env = getattr(env, "unwrapped", env)
+    return getattr(env, "dispatch_env", env)
+
+
 def check_policy_name(name: str) -> None:
     """Raises ValueError for a name :func:`make_policy` cannot build."""
     if is_learned(name):
@@ -291,15 +311,20 @@ class EpisodeRunner:
                           initial_planner=c.initial_planner,
                           plan_time_limit=c.plan_time_limit, max_steps=c.max_steps,
                           time_limit=c.time_limit)
-            kwargs.update(spec.env_kwargs)
+            if not is_learned(name):  # a model's settings come with its make_env
+                kwargs.update(spec.env_kwargs)
             if spec.repairer is not None:
                 kwargs["repairer"] = spec.repairer(planner=c.planner,
                                                    time_limit=c.plan_time_limit)
             # only the tasks of the sweep are compiled and planned
             if is_learned(name):  # its kind of env: parallel for a multi-agent model
-                self._envs[key] = _learned(name).make_env(suite=c.suite, task=c.tasks or None,
-                                                          split=c.split,
-                                                          **kwargs)
+                model = _learned(name)
+                env = model.make_env(suite=c.suite, task=c.tasks or None, split=c.split,
+                                     layout=False, **kwargs)
+                if holds(model.env_kwargs, _dispatch_env(env).layout_kwargs()):
+                    env = model.make_env(suite=c.suite, task=c.tasks or None, split=c.split,
+                                         **kwargs)
+                self._envs[key] = env
             else:
                 self._envs[key] = make_delivery_env(c.suite, task=c.tasks or None,
                                                     split=c.split, **kwargs)
@@ -309,8 +334,8 @@ class EpisodeRunner:
         """(policy, env) for a policy name; a multi-agent model gets the parallel env."""
         if name not in self._policies:
             env = self._env_for(name)
-            if is_learned(name) and _learned(name).multi_agent:
-                policy = _learned(name).bind(env)
+            if is_learned(name):  # its own layout, else resized onto the suite's
+                policy = _learned(name).fit(env)
             else:
                 policy = make_policy(name, env, self.config.policy_options.get(name))
             self._policies[name] = (policy, env)
