@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Dict, List, Optional, Sequence, Set, Tuple, Union, cast
+from typing import Any, Callable, Dict, List, Optional, Sequence, Set, Tuple, Union, cast
 
 import gymnasium as gym
 import numpy as np
@@ -16,6 +16,7 @@ from ..planning.reference import shipped_plan
 from ..plans.graph import build_plan_graph
 from ..plans.time_triggered import TimeTriggeredPlan
 from ..sim import EXECUTING, Executor, GroundModel, ReplanRepairer, StochasticModel
+from ..sim.executor import ExecutorSnapshot
 from ..task import Task, load_task, sexpr
 from ..task.model import bitset
 from ..task.reachability import goal_loss
@@ -663,6 +664,82 @@ class DispatchEnv(gym.Env):
     def close(self):
         self.executor = None
 
+    # --- snapshots and fast rollouts -----------------------------------------------------
+
+    def snapshot(self) -> "EnvSnapshot":
+        """The episode's state, for search: :meth:`restore` puts the env back in it, and the
+        same actions then give the same observations, rewards, infos and random draws.
+
+        It holds the executor's state (:meth:`Executor.snapshot
+        <planexec_env.sim.executor.Executor.snapshot>`: plan graph and networks, statuses,
+        world, belief, metrics, the repairer's attributes), the env's episode fields
+        (:data:`EPISODE_FIELDS`: step count, terminated, the cached mask and the last REPAIR's
+        state, ...) and ``np_random``'s state. What never changes in an episode (the compiled
+        task, the stochastic model, the plan's tables) is shared, not copied: about 0.1 ms on
+        the hard tier's five-robot plans (``benchmarks/snapshot.py``). A snapshot lives in
+        memory only (it is never pickled or written).
+
+        Returns:
+            EnvSnapshot: an opaque, immutable object; restore it any number of times.
+        """
+        ex = self._running
+        return EnvSnapshot(ex, ex.snapshot(), tuple(
+            (k, getattr(self, k)) for k in EPISODE_FIELDS if hasattr(self, k)))
+
+    def restore(self, snapshot: "EnvSnapshot") -> None:
+        """Puts the env back in the state of ``snapshot`` (from :meth:`snapshot` of this env,
+        in this episode or an earlier one); the snapshot is not changed."""
+        snapshot.executor.restore(snapshot.state)
+        self.executor = snapshot.executor
+        for k, v in snapshot.fields:
+            setattr(self, k, v)
+
+    def reseed(self, seed: Union[int, np.random.SeedSequence], hidden: bool = True) -> None:
+        """Reseeds ``np_random`` (the world's generator) in place, for a simulated future
+        from a :meth:`snapshot`: restoring one snapshot and reseeding with the same seeds for
+        every candidate action gives them common random numbers.
+
+        Args:
+            seed: the generator's new seed.
+            hidden: also redraw, from the new seed, what the agent cannot know (the running
+                actions' ends and failures, the facts it does not observe now, from its
+                belief, and the next exogenous event: :meth:`Executor.redraw_hidden
+                <planexec_env.sim.executor.Executor.redraw_hidden>`); False keeps the true
+                world's draws already made (a clairvoyant simulation).
+        """
+        ex = self._running
+        rng = ex.rng
+        rng.bit_generator.state = type(rng.bit_generator)(seed).state
+        if hidden:
+            ex.redraw_hidden()
+            self._mask_key = None  # WAIT's validity reads the world's next event time
+
+    def advance(self, action) -> Tuple[float, bool, bool]:
+        """:meth:`step` without building the observation and the info, for rollouts and
+        evaluation: the same transition, reward and episode end (read :meth:`observe`,
+        :meth:`step_info` or :attr:`executor` afterwards when needed).
+
+        Args:
+            action: as :meth:`step`'s (a value outside the action space raises ValueError).
+
+        Returns:
+            tuple[float, bool, bool]: reward, terminated, truncated.
+        """
+        if self.executor is None:
+            raise RuntimeError("call reset() before advance()")
+        action = checked_action(action, cast(spaces.Discrete, self.action_space))
+        if self._terminated:
+            self._last_invalid = True
+            return 0.0, True, False
+        before = self.begin_step()
+        reward = self.apply(action)
+        return self.end_step(before, reward)
+
+    @property
+    def step_count(self) -> int:
+        """Steps taken in the current episode (0 before the first)."""
+        return int(getattr(self, "_steps", 0))
+
     # --- helpers --------------------------------------------------------------------------
 
     def timings(self) -> Dict[str, float]:
@@ -724,6 +801,28 @@ def checked_action(action, space: spaces.Discrete) -> int:
 def _plan_of(result: PlannerResult) -> TimeTriggeredPlan:
     """The plan of a solved result (``DispatchEnv._initial_plan`` raises on the others)."""
     return cast(TimeTriggeredPlan, result.plan)
+
+
+#: DispatchEnv's attributes that belong to an episode (set by reset and changed by steps),
+#: kept by :meth:`DispatchEnv.snapshot` (each is replaced, never changed in place, so a
+#: snapshot shares its value); gymnasium's ``_np_random`` is the executor's generator, whose
+#: state the executor's snapshot keeps. tests/test_snapshot.py checks that no other attribute
+#: changes in an episode.
+EPISODE_FIELDS = ("task_name", "task", "_owners", "_schema_ids", "_deadline_times",
+                  "_events_seen", "_exogenous_adds", "_steps", "_goal_count", "_failures_seen",
+                  "_failure_reason", "_planner_limited", "_terminated", "_last_invalid",
+                  "_mask_key", "_mask_value", "_repaired_key", "_np_random", "_np_random_seed")
+
+
+@dataclass(frozen=True)
+class EnvSnapshot:
+    """A :class:`DispatchEnv`'s state at one instant (:meth:`DispatchEnv.snapshot`): the
+    episode's executor, its state, and the env's episode fields. Opaque and never changed;
+    in memory only."""
+
+    executor: Executor
+    state: ExecutorSnapshot
+    fields: Tuple[Tuple[str, Any], ...]
 
 
 class PDDLDispatchEnv(DispatchEnv):

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Dict, List, Optional, Sequence, Union
+from dataclasses import dataclass
+from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 from gymnasium import spaces
@@ -10,7 +11,19 @@ from pettingzoo import ParallelEnv
 
 from . import DELIVERY_ID, DISPATCH_ID, pettingzoo_name
 from .delivery import delivery_kwargs
-from .dispatch import DispatchEnv, checked_action
+from .dispatch import DispatchEnv, EnvSnapshot, checked_action
+
+
+@dataclass(frozen=True)
+class ParallelSnapshot:
+    """A :class:`DispatchParallelEnv`'s state (:meth:`DispatchParallelEnv.snapshot`): the
+    DispatchEnv's snapshot, the live agents, the nodes' owners and the mask the agents were
+    shown. Opaque and never changed; in memory only."""
+
+    env: EnvSnapshot
+    agents: Tuple[str, ...]
+    owners: np.ndarray
+    mask_at_start: Optional[np.ndarray]
 
 
 class DispatchParallelEnv(ParallelEnv):
@@ -107,6 +120,21 @@ class DispatchParallelEnv(ParallelEnv):
     def timings(self) -> Dict[str, float]:
         """Wall-clock seconds of the episode so far (see :meth:`DispatchEnv.timings`)."""
         return self._env.timings()
+
+    def snapshot(self) -> ParallelSnapshot:
+        """The episode's state (see :meth:`DispatchEnv.snapshot`): :meth:`restore` puts the
+        env back in it, and the same joint actions then give the same observations, rewards,
+        terminations, truncations and infos."""
+        return ParallelSnapshot(self._env.snapshot(), tuple(self.agents), self._owners,
+                                self._mask_at_start)
+
+    def restore(self, snapshot: ParallelSnapshot) -> None:
+        """Puts the env back in the state of ``snapshot``; the snapshot is not changed."""
+        self._env.restore(snapshot.env)
+        self.agents = list(snapshot.agents)
+        if snapshot.owners is not self._owners:
+            self._set_owners(snapshot.owners)
+        self._mask_at_start = snapshot.mask_at_start
 
     # --- API ----------------------------------------------------------------------------
 

@@ -9,6 +9,8 @@ own action effects on a fact count as an observation of it.
 
 from __future__ import annotations
 
+from typing import Tuple
+
 import numpy as np
 
 from ..kernels import csr, observe_beliefs, pack
@@ -56,6 +58,37 @@ class Belief:
                         props.to_bytes(size, "little") + touched.to_bytes(size, "little"),
                         size, float(time))
         self.time = time
+
+    def snapshot(self) -> Tuple[np.ndarray, float]:
+        """The belief's state (rho, the last observed values and their times), copied."""
+        return self._state.copy(), self.time
+
+    def restore(self, state: Tuple[np.ndarray, float]) -> None:
+        """Puts the belief back in a :meth:`snapshot`'s state (copied in place: ``rho`` and
+        ``padded`` stay views of it)."""
+        self._state[...] = state[0]
+        self.time = state[1]
+
+    def draw_unobserved(self, rng: np.random.Generator, props: int) -> Tuple[int, int]:
+        """A draw of the facts not observed in the true state ``props`` (a sensed fact none of
+        whose witnesses holds), each true with probability rho: ``(the drawn true facts, the
+        unobserved facts)`` as bitsets, for a simulated future that does not read the truth.
+        One draw from ``rng`` per sensing rule, observed or not."""
+        rules = self.model.sensing
+        if not rules:
+            return 0, 0
+        draws = rng.random(len(rules))
+        observed = 0
+        for rule in rules:
+            if props & rule.witnesses:
+                observed |= 1 << rule.prop
+        unobserved = self.model.sensed_bits & ~observed
+        true = 0
+        rho = self.rho
+        for rule, u in zip(rules, draws):
+            if unobserved >> rule.prop & 1 and u < rho[rule.prop]:
+                true |= 1 << rule.prop
+        return true, unobserved
 
     def believed_props(self) -> int:
         """The ``P`` part of the state: the propositions believed more likely true than not."""

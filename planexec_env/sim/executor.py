@@ -26,8 +26,8 @@ so a node whose action interferes with a happening less than ``epsilon`` ago wai
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Set, Tuple, cast
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Dict, List, Mapping, Optional, Set, Tuple, cast
 
 import numpy as np
 
@@ -42,7 +42,7 @@ from ..task.model import GroundAction, SnapAction, Task
 from .belief import Belief
 from .ground import GroundModel
 from .repair import RepairRequest, RepairResult
-from .world import World, WorldEvent
+from .world import World, WorldEvent, WorldState
 
 PENDING, EXECUTING, DONE = 0, 1, 2
 # ``c op f`` is ``f flipped(op) c``; comparisons with NaN (an undefined fluent) are false
@@ -71,6 +71,48 @@ class Metrics:
     # (action_failed, temporal_violation, precondition_false) or "no_trigger" (a dispatcher
     # that found no way to go on, e.g. RO with no valid order)
     replan_causes: Dict[str, int] = field(default_factory=dict)
+
+
+def _copy_metrics(m: Metrics) -> Metrics:
+    return replace(m, replan_causes=dict(m.replan_causes))
+
+
+#: :meth:`Executor.snapshot`: the attributes an episode changes in place, with how to copy
+#: them. Every other attribute is only ever replaced, never changed in place (the plan and
+#: its tables, the networks' bases, caches that are pure functions of the plan or the task,
+#: the settings), so snapshots share it; ``world`` and ``belief`` keep snapshots of their
+#: own, the generator its ``bit_generator.state``. tests/test_snapshot.py checks that every
+#: attribute is in one of these sets.
+SNAPSHOT_COPIED: Dict[str, Callable[[Any], Any]] = {
+    "status": np.copy, "failed_attempts": np.copy, "executed": dict.copy,
+    "triggers": set.copy, "_fresh_triggers": set.copy, "events": list.copy,
+    "_recent": list.copy, "_interrupts": list.copy, "_redirected": dict.copy,
+    "_active": dict.copy, "stn": STN.copy, "plan_stn": STN.copy, "metrics": _copy_metrics,
+    "_q": np.copy, "_flags": np.copy, "_cache": dict.copy,
+}
+#: views of ``_flags`` (kernels.FLAG_ROWS' order): rebound to the restored copy
+SNAPSHOT_VIEWS = ("_due", "_due_plan", "_mask_base", "_false_due", "_general_false")
+#: the attributes snapshots share (replaced, never changed in place; see SNAPSHOT_COPIED)
+SNAPSHOT_SHARED = frozenset({
+    "task", "model", "rng", "repairer", "threshold", "epsilon", "max_nodes", "world",
+    "belief", "_footprints", "_version", "observation_cache", "done", "graph", "pop",
+    "order_problem", "plan", "offset", "_stn_bases", "_inherited", "_startlike",
+    "_vectors_version", "_blocks_version", "_mutex_rows", "_mask_key",
+    "_next_decision_version", "_nodes_of_action", "_plan_tables", "_deletes", "_adds",
+    "nominal_durations", "_num_consts", "_num_general", "_next_start", "_late",
+    "_any_false", "_blocks", "_mask", "_next_decision"})
+
+
+@dataclass(frozen=True, slots=True)
+class ExecutorSnapshot:
+    """An executor's state at one instant (:meth:`Executor.snapshot`); opaque, restored with
+    :meth:`Executor.restore` as often as wanted (it is never changed)."""
+
+    attributes: Tuple[Tuple[str, Any], ...]
+    world: WorldState
+    belief: Tuple[np.ndarray, float]
+    rng: Mapping[str, Any]
+    repairer: Optional[Tuple[Tuple[str, Any], ...]]
 
 
 class Executor:
@@ -550,6 +592,54 @@ class Executor:
             self.world.schedule_til(t, prop, value)
         self._after_events(events)
         return events
+
+    # --- snapshots ------------------------------------------------------------------------
+
+    def snapshot(self) -> ExecutorSnapshot:
+        """The execution's state: plan, networks, statuses, world, belief, metrics, the
+        generator's state and the repairer's attributes (copied shallowly: a repairer's
+        cache is shared, its answers being deterministic by text). Cheap: the arrays and
+        containers an episode changes in place are copied (:data:`SNAPSHOT_COPIED`), the
+        rest is shared.
+
+        Returns:
+            ExecutorSnapshot: pass it to :meth:`restore`.
+        """
+        copied = SNAPSHOT_COPIED
+        attributes = tuple((k, copied[k](v) if k in copied else v)
+                           for k, v in self.__dict__.items() if k not in SNAPSHOT_VIEWS)
+        repairer = getattr(self.repairer, "__dict__", None)
+        return ExecutorSnapshot(attributes, self.world.snapshot(), self.belief.snapshot(),
+                                self.rng.bit_generator.state,
+                                None if repairer is None else tuple(repairer.items()))
+
+    def restore(self, snapshot: ExecutorSnapshot) -> None:
+        """Puts the execution back in the state of ``snapshot`` (taken from this executor,
+        after :meth:`reset`): the same calls then give the same events, draws and metrics.
+        The snapshot is not changed (restore it again for another branch)."""
+        copied = SNAPSHOT_COPIED
+        state = {k: copied[k](v) if k in copied else v for k, v in snapshot.attributes}
+        self.__dict__.clear()
+        self.__dict__.update(state)
+        if "_flags" in state:
+            self._due, self._due_plan, self._mask_base, self._false_due, \
+                self._general_false = self._flags
+        self.world.restore(snapshot.world)
+        self.belief.restore(snapshot.belief)
+        self.rng.bit_generator.state = snapshot.rng
+        if snapshot.repairer is not None:
+            self.repairer.__dict__.update(snapshot.repairer)
+
+    def redraw_hidden(self) -> None:
+        """Redraws from ``rng`` what the agent does not know about the world
+        (:meth:`World.redraw_hidden`): the running actions' ends and failures, the facts it
+        does not observe now (from its belief) and the next exogenous event. For simulated
+        futures from a snapshot (a rollout dispatcher reseeds ``rng`` and calls this), which
+        would otherwise follow the true world's draws already made."""
+        world = self.world
+        true, unobserved = self.belief.draw_unobserved(self.rng, world.props)
+        world.redraw_hidden(true, unobserved)
+        self._next_decision_version = -1  # the world's next event time may have moved
 
     # --- bookkeeping ----------------------------------------------------------------------
 

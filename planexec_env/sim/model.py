@@ -67,6 +67,22 @@ class DurationModel:
                 return x
         return min(max(1.0, self.low), self.high)
 
+    def sample_above(self, rng, lower: float) -> float:
+        """A multiplier drawn given that it is at least ``lower`` (the duration of an action
+        that has run ``lower`` times its nominal duration and not ended); ``lower`` itself
+        when no multiplier reaches it (the model says the action should have ended)."""
+        if lower <= self.low:
+            return self.sample(rng)
+        if self.kind == "fixed" or lower >= self.high:
+            return lower
+        if self.kind == "uniform":
+            return float(rng.uniform(lower, self.high))
+        for _ in range(1000):  # rejection sampling of the truncated normal, cut at lower
+            x = float(rng.normal(1.0, self.sd))
+            if lower <= x <= self.high:
+                return x
+        return lower
+
 
 @dataclass(frozen=True)
 class ActionModel:

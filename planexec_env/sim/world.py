@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Dict, List, NamedTuple, Optional
+from typing import Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -43,6 +43,27 @@ class Running:
     undo_add: int = 0      # facts the start deleted (restored on failure)
     undo_delete: int = 0   # facts the start added (removed on failure)
     redirect: Optional[tuple] = None  # (add_bits, delete_bits) replacing the end (bail-out)
+    nominal: float = 0.0   # its nominal duration (the duration model's multiplier scales it)
+
+
+def _copy_running(r: Running) -> Running:
+    return Running(r.action, r.start_time, r.end_time, r.will_fail, r.undo_add, r.undo_delete,
+                   r.redirect, r.nominal)
+
+
+@dataclass(frozen=True, slots=True)
+class WorldState:
+    """What :meth:`World.snapshot` keeps: the true facts and fluents, the clock, the running
+    actions (copies), the TILs and how many have happened, and the next exogenous event drawn.
+    Opaque: pass it to :meth:`World.restore`."""
+
+    props: int
+    values: np.ndarray
+    time: float
+    running: Tuple[Running, ...]
+    tils: Tuple[TimedLiteral, ...]
+    til: int
+    next_exogenous: Optional[tuple]
 
 
 class WorldEvent(NamedTuple):
@@ -116,6 +137,51 @@ class World:
         """``(time, prop, value)`` of the TILs still to happen (absolute times)."""
         return [(t.time, t.prop, t.value) for t in self.tils[self._til:]]
 
+    # --- snapshots ----------------------------------------------------------------------------
+
+    def snapshot(self) -> WorldState:
+        """The world's state, copied (the task, model and generator are not part of it: the
+        generator's state is the executor's to keep)."""
+        return WorldState(self.props, self.values.copy(), self.time,
+                          tuple(_copy_running(r) for r in self.running.values()),
+                          tuple(self.tils), self._til, self._next_exogenous)
+
+    def restore(self, state: WorldState) -> None:
+        """Puts the world back in ``state`` (copied again: the snapshot stays as it was)."""
+        self.props = state.props
+        self.values = state.values.copy()
+        self.time = state.time
+        self.running = {r.action: _copy_running(r) for r in state.running}
+        self.tils = list(state.tils)
+        self._til = state.til
+        self._next_exogenous = state.next_exogenous
+
+    def redraw_hidden(self, believed_true: int, unobserved: int) -> None:
+        """Draws anew, from ``self.rng``, what an agent cannot know about the world: when each
+        running action ends (its duration given that it has not ended yet) and whether it will
+        fail, the facts in ``unobserved`` (true where ``believed_true`` draws them true: the
+        caller samples them from its belief), and the next exogenous event (exact, the events
+        being memoryless). A simulated future from a snapshot then does not read the true
+        future; bail-outs (a redirected end) keep their set end.
+
+        Args:
+            believed_true: a bitset: the facts of ``unobserved`` to make true.
+            unobserved: a bitset: the facts the agent does not observe now.
+        """
+        if unobserved:
+            self.props = (self.props & ~unobserved) | (believed_true & unobserved)
+        rng = self.rng
+        for a in sorted(self.running):
+            r = self.running[a]
+            if r.redirect is not None:
+                continue
+            spec, nominal = self.model.actions[a], r.nominal
+            elapsed = self.time - r.start_time
+            factor = spec.duration.sample_above(rng, elapsed / nominal if nominal > 0 else 0.0)
+            r.end_time = max(self.time, r.start_time + nominal * factor)
+            r.will_fail = bool(rng.random() < spec.failure_probability)
+        self._resample_exogenous()
+
     # --- transitions --------------------------------------------------------------------------
 
     def start(self, a: int) -> List[WorldEvent]:
@@ -138,7 +204,7 @@ class World:
             duration = nominal * spec.duration.sample(self.rng)
             will_fail = bool(self.rng.random() < spec.failure_probability)
             self.running[a] = Running(a, self.time, self.time + duration, will_fail, undo_add,
-                                      undo_delete)
+                                      undo_delete, nominal=nominal)
         else:
             if self.rng.random() < self.model.actions[a].failure_probability:
                 events.append(WorldEvent(self.time, "failure", a, reason="action failed"))
