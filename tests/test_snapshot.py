@@ -13,7 +13,7 @@ from planexec_env.envs.dispatch import EPISODE_FIELDS
 from planexec_env.envs.parallel import DispatchParallelEnv
 from planexec_env.sim.executor import SNAPSHOT_COPIED, SNAPSHOT_SHARED, SNAPSHOT_VIEWS
 
-#: a five-robot plan of the hard tier (65 nodes, deadlines), and a paper task with deadlines
+#: a six-robot plan of the hard tier (65 nodes), and a paper task with deadlines
 TASKS = [("hard", "test", "hard_test_000"), ("paper", None, "delivery_deadline_05")]
 
 
