@@ -18,6 +18,7 @@ from .macro_repair import clma, lpg_adapt, spma
 from .repair_tree import tree_repair
 from .replanner import (FreshReplanRepairer, SituatedReplanRepairer, replan_fresh,
                         replan_reuse, situated, situated_wait)
+from .rollout import RolloutPolicy
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,11 @@ BASELINES: Dict[str, BaselineSpec] = {
         "greedy", GreedyPolicy,
         description="a floor, not in any paper: the first dispatchable node in plan order, "
                     "else WAIT, REPAIR on a trigger"),
+    "rollout": BaselineSpec(
+        "rollout", RolloutPolicy,
+        description="ours, not in any paper: per valid action, K simulated futures of a base "
+                    "policy (greedy or RO) from env snapshots with common random numbers; the "
+                    "best by success, then GAT, ties to the base's action"),
     "rp_situated": BaselineSpec(
         "rp_situated", PlanOrderPolicy, situated,
         description="paper 001 R: RP, replanning while actions execute (TILs, Figure 1)"),
@@ -108,5 +114,6 @@ def install_repairer(baseline: BaselineSpec, env) -> None:
 
 
 __all__ = ["BASELINES", "BaselineSpec", "FreshReplanRepairer", "GreedyPolicy",
-           "MaxProbabilityPolicy", "PlanOrderPolicy", "RandomPolicy", "SituatedReplanRepairer",
-           "install_repairer", "make", "replan_fresh", "replan_reuse", "spec"]
+           "MaxProbabilityPolicy", "PlanOrderPolicy", "RandomPolicy", "RolloutPolicy",
+           "SituatedReplanRepairer", "install_repairer", "make", "replan_fresh", "replan_reuse",
+           "spec"]

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from planexec_env.envs import make_delivery_env
 from planexec_env.envs.dispatch import EPISODE_FIELDS
 from planexec_env.envs.parallel import DispatchParallelEnv
+from planexec_env.plans.graph import START
 from planexec_env.sim.executor import SNAPSHOT_COPIED, SNAPSHOT_SHARED, SNAPSHOT_VIEWS
 
 #: a six-robot plan of the hard tier (65 nodes), and a paper task with deadlines
@@ -259,3 +260,56 @@ def test_parallel_restore_gives_the_same_joint_trajectory(parallel_env, seed, be
     assert_same_joint(first, play_joint(env, draws, actions=[s[0] for s in first]))
     env.restore(snap)
     assert_same_joint(first, play_joint(env, draws, actions=[s[0] for s in first]))
+
+
+def test_keyed_draws_give_an_action_the_same_draws_whenever_it_starts(env):
+    """reseed(keyed=True): under one seed, an action started now or after a WAIT lasts the
+    same multiple of its nominal duration and fails alike; another seed draws anew."""
+    env.reset(seed=13)
+    play(env, [1] * 4)
+    nodes = [int(n) for n in np.flatnonzero(env.action_masks()[:env.WAIT])
+             if env.executor.graph.kinds[n] == START]
+    snap = env.snapshot()
+
+    def draws(node, seed, wait_first):
+        env.restore(snap)
+        env.reseed(seed, keyed=True)
+        if wait_first:
+            env.advance(env.WAIT)
+            if not env.action_masks()[node]:
+                return None
+        began = env.executor.now
+        env.advance(node)
+        r = env.executor.world.running.get(int(env.executor.graph.actions[node]))
+        return None if r is None else ((r.end_time - r.start_time) / r.nominal, r.will_fail,
+                                       began)
+
+    compared = 0
+    for node in nodes:
+        now, later = draws(node, 5, False), draws(node, 5, True)
+        assert now is not None
+        if later is not None:
+            assert later[2] > now[2]  # it started later ...
+            assert later[:2] == pytest.approx(now[:2])  # ... with the same draws
+            compared += 1
+        assert draws(node, 6, False)[:2] != now[:2]
+    assert compared
+
+
+def test_keyed_exogenous_events_keep_their_rate(env):
+    """Keyed exogenous events (a Poisson process per ground event, thinned while disabled)
+    have the law of the competing clocks: the first one comes after 1 / (total rate) on
+    average (400 keys; fixed seeds, so the test is deterministic)."""
+    env.reset(seed=1)
+    world = env.executor.world
+    _, total = world.model.enabled_events(world.props)
+    assert total > 0
+    snap = env.snapshot()
+    waits = []
+    for seed in range(400):
+        env.restore(snap)
+        env.reseed(seed, hidden=False, keyed=True)
+        waits.append(world._next_exogenous[0] - world.time)
+    assert np.mean(waits) == pytest.approx(1.0 / total, rel=0.15)
+    env.restore(snap)
+    assert world._keyed is None  # the restored world draws from np_random again

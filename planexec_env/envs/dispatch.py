@@ -562,11 +562,7 @@ class DispatchEnv(gym.Env):
         """Which deadlines took ``goals`` away: those (TILs deleting a fact) on a condition
         of an action that adds one of them, passed or still ahead; else the last passed."""
         task = self.task
-        needed = 0
-        for a in task.actions:
-            adds = a.start.add_bits | (a.end.add_bits if a.end is not None else 0)
-            if any(adds >> g & 1 for g in goals):
-                needed |= _conditions_bits(a)
+        needed = _needed_bits(task, goals)
         times = sorted({t.time for t in task.tils if not t.value and needed >> t.prop & 1})
         passed = [t for t in times if t <= now]
         if passed:
@@ -694,7 +690,8 @@ class DispatchEnv(gym.Env):
         for k, v in snapshot.fields:
             setattr(self, k, v)
 
-    def reseed(self, seed: Union[int, np.random.SeedSequence], hidden: bool = True) -> None:
+    def reseed(self, seed: Union[int, np.random.SeedSequence], hidden: bool = True,
+               keyed: bool = False) -> None:
         """Reseeds ``np_random`` (the world's generator) in place, for a simulated future
         from a :meth:`snapshot`: restoring one snapshot and reseeding with the same seeds for
         every candidate action gives them common random numbers.
@@ -706,10 +703,20 @@ class DispatchEnv(gym.Env):
                 belief, and the next exogenous event: :meth:`Executor.redraw_hidden
                 <planexec_env.sim.executor.Executor.redraw_hidden>`); False keeps the true
                 world's draws already made (a clairvoyant simulation).
+            keyed: also draw each action start's duration and failure from a generator of
+                its own, keyed by the seed, the action and its starts so far
+                (:meth:`World.key_draws <planexec_env.sim.world.World.key_draws>`): one seed
+                then gives an action the same duration and outcome in every candidate's
+                future, whenever it starts. :meth:`restore` ends it (the snapshot's world
+                draws from ``np_random``).
         """
         ex = self._running
         rng = ex.rng
-        rng.bit_generator.state = type(rng.bit_generator)(seed).state
+        sequence = seed if isinstance(seed, np.random.SeedSequence) else \
+            np.random.SeedSequence(seed)
+        rng.bit_generator.state = type(rng.bit_generator)(sequence).state
+        if keyed:
+            ex.world.key_draws(tuple(sequence.generate_state(4).tolist()))
         if hidden:
             ex.redraw_hidden()
             self._mask_key = None  # WAIT's validity reads the world's next event time
@@ -727,7 +734,8 @@ class DispatchEnv(gym.Env):
         """
         if self.executor is None:
             raise RuntimeError("call reset() before advance()")
-        action = checked_action(action, cast(spaces.Discrete, self.action_space))
+        if not (type(action) is int and 0 <= action < self.max_nodes + 2):  # the fast path
+            action = checked_action(action, cast(spaces.Discrete, self.action_space))
         if self._terminated:
             self._last_invalid = True
             return 0.0, True, False
@@ -761,6 +769,26 @@ class DispatchEnv(gym.Env):
 
     def _goals_achieved(self) -> int:
         return (self._running.world.props & self.task.goal_pos_bits).bit_count()
+
+
+_NEEDED: Dict[Tuple[str, Tuple[int, ...]], int] = {}
+
+
+def _needed_bits(task: Task, goals: Sequence[int]) -> int:
+    """The conditions (a bitset) of every action of ``task`` that adds one of ``goals``;
+    memoised per task and goals (simulated futures meet the same lost goals again)."""
+    key = (task.content_hash, tuple(goals))
+    needed = _NEEDED.get(key)
+    if needed is None:
+        needed = 0
+        for a in task.actions:
+            adds = a.start.add_bits | (a.end.add_bits if a.end is not None else 0)
+            if any(adds >> g & 1 for g in goals):
+                needed |= _conditions_bits(a)
+        if len(_NEEDED) > 4096:
+            _NEEDED.clear()
+        _NEEDED[key] = needed
+    return needed
 
 
 def _conditions_bits(action) -> int:

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Dict, List, NamedTuple, Optional, Tuple
+from typing import Dict, List, NamedTuple, Optional, Tuple, cast
 
 import numpy as np
 
@@ -64,6 +64,10 @@ class WorldState:
     tils: Tuple[TimedLiteral, ...]
     til: int
     next_exogenous: Optional[tuple]
+    keyed: Optional[Tuple[int, ...]] = None
+    starts: Tuple[Tuple[int, int], ...] = ()
+    arrivals: Tuple[Tuple[int, Tuple[float, int]], ...] = ()
+    key_time: float = 0.0
 
 
 class WorldEvent(NamedTuple):
@@ -97,6 +101,12 @@ class World:
         self._til = 0
         self._inv = [(bitset(a.inv_pos), bitset(a.inv_neg)) for a in task.actions]
         self._next_exogenous: Optional[tuple] = None
+        #: keyed draws (:meth:`key_draws`): the key, and the starts of each action so far
+        self._keyed: Optional[Tuple[int, ...]] = None
+        self._starts: Dict[int, int] = {}
+        self._arrivals: Dict[int, Tuple[float, int]] = {}  # event -> (next arrival, index)
+        self._key_time = 0.0
+        self._event_index = {id(e): i for i, e in enumerate(model.events)}
         self._resample_exogenous()
 
     # --- queries ------------------------------------------------------------------------------
@@ -144,7 +154,9 @@ class World:
         generator's state is the executor's to keep)."""
         return WorldState(self.props, self.values.copy(), self.time,
                           tuple(_copy_running(r) for r in self.running.values()),
-                          tuple(self.tils), self._til, self._next_exogenous)
+                          tuple(self.tils), self._til, self._next_exogenous, self._keyed,
+                          tuple(self._starts.items()), tuple(self._arrivals.items()),
+                          self._key_time)
 
     def restore(self, state: WorldState) -> None:
         """Puts the world back in ``state`` (copied again: the snapshot stays as it was)."""
@@ -155,6 +167,54 @@ class World:
         self.tils = list(state.tils)
         self._til = state.til
         self._next_exogenous = state.next_exogenous
+        self._keyed = state.keyed
+        self._starts = dict(state.starts)
+        self._arrivals = dict(state.arrivals)
+        self._key_time = state.key_time
+
+    def key_draws(self, key: Optional[Tuple[int, ...]]) -> None:
+        """Keyed draws from now on (None: back to ``rng``'s sequence), for simulated futures
+        that share their randomness across candidate actions (common random numbers).
+
+        Each action start draws its duration and failure from a generator of its own,
+        seeded by ``(key, action, how many times it started before)``; each ground exogenous
+        event fires at the arrivals of a Poisson process of its rate, keyed by ``(key,
+        event)``, that fall while it is enabled (thinning: the same law as the competing
+        clocks of :meth:`_resample_exogenous`, by memorylessness). Two futures with one key
+        thus give an action the same duration and outcome whenever and in whatever order
+        it starts, and a machine the same spontaneous switches, whatever was dispatched."""
+        self._keyed = None if key is None else tuple(int(k) for k in key)
+        self._starts = {}
+        self._arrivals = {}
+        self._key_time = self.time
+        if self._keyed is not None:
+            self._resample_exogenous()
+
+    def _draws(self, a: int) -> np.random.Generator:
+        """The generator of action ``a``'s start: ``rng``, or its keyed one."""
+        if self._keyed is None:
+            return self.rng
+        count = self._starts.get(a, 0)
+        self._starts[a] = count + 1
+        return np.random.Generator(np.random.PCG64([*self._keyed, 0, a, count]))
+
+    def _keyed_exogenous(self, enabled) -> tuple:
+        """The next exogenous event under keyed draws: the first arrival after now of an
+        enabled event's own Poisson process (arrivals up to now, fired or fallen while the
+        event was disabled, are passed)."""
+        keyed, now = cast(Tuple[int, ...], self._keyed), self.time
+        best: Optional[tuple] = None
+        for e in enabled:
+            i = self._event_index[id(e)]
+            t, n = self._arrivals.get(i, (self._key_time, 0))
+            while t <= now:
+                t += float(np.random.Generator(np.random.PCG64([*keyed, 1, i, n])
+                                               ).exponential(1.0 / e.rate))
+                n += 1
+            self._arrivals[i] = (t, n)
+            if best is None or t < best[0]:
+                best = (t, e)
+        return cast(tuple, best)
 
     def redraw_hidden(self, believed_true: int, unobserved: int) -> None:
         """Draws anew, from ``self.rng``, what an agent cannot know about the world: when each
@@ -201,12 +261,13 @@ class World:
         events = [WorldEvent(self.time, "start", a)]
         if action.durative:
             spec = self.model.actions[a]
-            duration = nominal * spec.duration.sample(self.rng)
-            will_fail = bool(self.rng.random() < spec.failure_probability)
+            rng = self._draws(a)
+            duration = nominal * spec.duration.sample(rng)
+            will_fail = bool(rng.random() < spec.failure_probability)
             self.running[a] = Running(a, self.time, self.time + duration, will_fail, undo_add,
                                       undo_delete, nominal=nominal)
         else:
-            if self.rng.random() < self.model.actions[a].failure_probability:
+            if self._draws(a).random() < self.model.actions[a].failure_probability:
                 events.append(WorldEvent(self.time, "failure", a, reason="action failed"))
         events += self._check_invariants()
         self._resample_exogenous()
@@ -338,6 +399,9 @@ class World:
         enabled, total = self.model.enabled_events(self.props)
         if total <= 0:
             self._next_exogenous = None
+            return
+        if self._keyed is not None:
+            self._next_exogenous = self._keyed_exogenous(enabled)
             return
         wait = float(self.rng.exponential(1.0 / total))
         pick = float(self.rng.random()) * total
