@@ -277,12 +277,13 @@ class RolloutPolicy:
         env = self.env
         metrics = env.executor.metrics  # the restored copy: this future's own
         replans, seconds = metrics.replans, metrics.repair_time
-        reward, terminated, truncated = env.advance(action)
+        reward, terminated, truncated = env.advance(action, strong_proof=False)
         total, steps = reward, 1
         simulator = self._simulator
         horizon = self.horizon
         while not (terminated or truncated) and (horizon is None or steps < horizon):
-            reward, terminated, truncated = env.advance(simulator.act(None, self._base_info()))
+            reward, terminated, truncated = env.advance(simulator.act(None, self._base_info()),
+                                                        strong_proof=False)
             total += reward
             steps += 1
         self.simulated_steps += steps

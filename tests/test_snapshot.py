@@ -286,13 +286,14 @@ def test_keyed_draws_give_an_action_the_same_draws_whenever_it_starts(env):
 
     compared = 0
     for node in nodes:
-        now, later = draws(node, 5, False), draws(node, 5, True)
-        assert now is not None
-        if later is not None:
-            assert later[2] > now[2]  # it started later ...
-            assert later[:2] == pytest.approx(now[:2])  # ... with the same draws
-            compared += 1
-        assert draws(node, 6, False)[:2] != now[:2]
+        for seed in range(5, 15):  # futures in which the node can still start after a WAIT
+            now, later = draws(node, seed, False), draws(node, seed, True)
+            assert now is not None
+            if later is not None:
+                assert later[2] > now[2]  # it started later ...
+                assert later[:2] == pytest.approx(now[:2])  # ... with the same draws
+                compared += 1
+            assert draws(node, seed + 100, False)[:2] != now[:2]
     assert compared
 
 

@@ -473,7 +473,8 @@ class DispatchEnv(gym.Env):
         ex.dispatch(action)
         return 0.0
 
-    def end_step(self, before: float, reward: float = 0.0) -> Tuple[float, bool, bool]:
+    def end_step(self, before: float, reward: float = 0.0,
+                 strong_proof: bool = True) -> Tuple[float, bool, bool]:
         """End a step begun by :meth:`begin_step`: counts it, adds the reward terms of what
         happened in it (time elapsed, action failures, goal facts achieved, deadlines passed,
         success or dead end) and checks truncation.
@@ -481,6 +482,9 @@ class DispatchEnv(gym.Env):
         Args:
             before: the clock :meth:`begin_step` returned.
             reward: the sum of the step's :meth:`apply` rewards.
+            strong_proof: False: the goal-lost proof's relaxed schedule alone, also as a
+                deadline passes (:meth:`goal_lost`'s ``strong=False``; ten times cheaper, and
+                still sound: a lost goal may only be found a step later).
 
         Returns:
             tuple[float, bool, bool]: the step's reward, terminated, truncated.
@@ -504,7 +508,7 @@ class DispatchEnv(gym.Env):
                 if not self._terminated:
                     # the strong tests (about 10 ms) as a deadline passes, the relaxed
                     # schedule alone (about 1 ms) after an action ends
-                    lost = self.goal_lost(strong=bool(passed))
+                    lost = self.goal_lost(strong=bool(passed) and strong_proof)
                     if lost is not None:
                         self._failure_reason = lost
                         self._terminated = True
@@ -721,13 +725,16 @@ class DispatchEnv(gym.Env):
             ex.redraw_hidden()
             self._mask_key = None  # WAIT's validity reads the world's next event time
 
-    def advance(self, action) -> Tuple[float, bool, bool]:
+    def advance(self, action, strong_proof: bool = True) -> Tuple[float, bool, bool]:
         """:meth:`step` without building the observation and the info, for rollouts and
         evaluation: the same transition, reward and episode end (read :meth:`observe`,
         :meth:`step_info` or :attr:`executor` afterwards when needed).
 
         Args:
             action: as :meth:`step`'s (a value outside the action space raises ValueError).
+            strong_proof: False: the goal-lost proof's cheap test alone (see
+                :meth:`end_step`), for simulated futures: a lost goal may end the episode a
+                step later than :meth:`step` would.
 
         Returns:
             tuple[float, bool, bool]: reward, terminated, truncated.
@@ -741,7 +748,7 @@ class DispatchEnv(gym.Env):
             return 0.0, True, False
         before = self.begin_step()
         reward = self.apply(action)
-        return self.end_step(before, reward)
+        return self.end_step(before, reward, strong_proof)
 
     @property
     def step_count(self) -> int:

@@ -24,6 +24,7 @@ Semantics:
 from __future__ import annotations
 
 import math
+import random
 from dataclasses import dataclass
 from typing import Dict, List, NamedTuple, Optional, Tuple, cast
 
@@ -68,6 +69,16 @@ class WorldState:
     starts: Tuple[Tuple[int, int], ...] = ()
     arrivals: Tuple[Tuple[int, Tuple[float, int]], ...] = ()
     key_time: float = 0.0
+
+
+class KeyedDraws(random.Random):
+    """The draws of one keyed action start (:meth:`World.key_draws`), with the
+    ``numpy.random.Generator`` methods the duration and failure models call. Seeded by the
+    hash of a tuple of ints (deterministic in every process: only str and bytes hashes are
+    salted), it costs a few microseconds, where a keyed numpy generator costs about 40."""
+
+    def normal(self, loc: float = 0.0, scale: float = 1.0) -> float:
+        return self.gauss(loc, scale)
 
 
 class WorldEvent(NamedTuple):
@@ -190,13 +201,13 @@ class World:
         if self._keyed is not None:
             self._resample_exogenous()
 
-    def _draws(self, a: int) -> np.random.Generator:
+    def _draws(self, a: int):
         """The generator of action ``a``'s start: ``rng``, or its keyed one."""
         if self._keyed is None:
             return self.rng
         count = self._starts.get(a, 0)
         self._starts[a] = count + 1
-        return np.random.Generator(np.random.PCG64([*self._keyed, 0, a, count]))
+        return KeyedDraws(hash((*self._keyed, 0, a, count)))
 
     def _keyed_exogenous(self, enabled) -> tuple:
         """The next exogenous event under keyed draws: the first arrival after now of an
@@ -208,8 +219,7 @@ class World:
             i = self._event_index[id(e)]
             t, n = self._arrivals.get(i, (self._key_time, 0))
             while t <= now:
-                t += float(np.random.Generator(np.random.PCG64([*keyed, 1, i, n])
-                                               ).exponential(1.0 / e.rate))
+                t += KeyedDraws(hash((*keyed, 1, i, n))).expovariate(e.rate)
                 n += 1
             self._arrivals[i] = (t, n)
             if best is None or t < best[0]:
