@@ -6,8 +6,8 @@ import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import (Callable, Dict, Iterable, List, Optional, Sequence, Set, Tuple, Union,
-                    cast)
+from typing import (Any, Callable, Dict, Iterable, List, Optional, Sequence, Set, Tuple,
+                    Union, cast)
 
 import gymnasium as gym
 import numpy as np
@@ -17,6 +17,7 @@ from ..planning import PlanCache, PlannerResult, cached_plan, plan_task
 from ..planning.reference import shipped_plan
 from ..plans.time_triggered import TimeTriggeredPlan
 from ..sim import EXECUTING, Executor, GroundModel, ReplanRepairer, StochasticModel
+from ..sim.executor import ExecutorSnapshot
 from ..task import Task, load_task, sexpr
 from ..task.model import bitset
 from ..task.reachability import goal_loss
@@ -601,7 +602,8 @@ class DispatchEnv(gym.Env):
         ex.dispatch(action)
         return 0.0
 
-    def end_step(self, before: float, reward: float = 0.0) -> Tuple[float, bool, bool]:
+    def end_step(self, before: float, reward: float = 0.0,
+                 strong_proof: bool = True) -> Tuple[float, bool, bool]:
         """End a step begun by :meth:`begin_step`: counts it, adds the reward terms of what
         happened in it (time elapsed, action failures, goal facts achieved, deadlines passed,
         success or dead end) and checks truncation.
@@ -609,6 +611,9 @@ class DispatchEnv(gym.Env):
         Args:
             before: the clock :meth:`begin_step` returned.
             reward: the sum of the step's :meth:`apply` rewards.
+            strong_proof: False: the goal-lost proof's relaxed schedule alone, also as a
+                deadline passes (:meth:`goal_lost`'s ``strong=False``; ten times cheaper, and
+                still sound: a lost goal may only be found a step later).
 
         Returns:
             tuple[float, bool, bool]: the step's reward, terminated, truncated.
@@ -632,7 +637,7 @@ class DispatchEnv(gym.Env):
                 if not self._terminated:
                     # the strong tests (about 10 ms) as a deadline passes, the relaxed
                     # schedule alone (about 1 ms) after an action ends
-                    lost = self.goal_lost(strong=bool(passed))
+                    lost = self.goal_lost(strong=bool(passed) and strong_proof)
                     if lost is not None:
                         self._failure_reason = lost
                         self._terminated = True
@@ -692,11 +697,7 @@ class DispatchEnv(gym.Env):
         """Which deadlines took ``goals`` away: those (TILs deleting a fact) on a condition
         of an action that adds one of them, passed or still ahead; else the last passed."""
         task = self.task
-        needed = 0
-        for a in task.actions:
-            adds = a.start.add_bits | (a.end.add_bits if a.end is not None else 0)
-            if any(adds >> g & 1 for g in goals):
-                needed |= _conditions_bits(a)
+        needed = _needed_bits(task, goals)
         times = sorted({t.time for t in task.tils if not t.value and needed >> t.prop & 1})
         passed = [t for t in times if t <= now]
         if passed:
@@ -839,6 +840,97 @@ class DispatchEnv(gym.Env):
             self._window.close()
             self._window = None
 
+    # --- snapshots and fast rollouts -----------------------------------------------------
+
+    def snapshot(self) -> "EnvSnapshot":
+        """The episode's state, for search: :meth:`restore` puts the env back in it, and the
+        same actions then give the same observations, rewards, infos and random draws.
+
+        It holds the executor's state (:meth:`Executor.snapshot
+        <planexec_env.sim.executor.Executor.snapshot>`: plan graph and networks, statuses,
+        world, belief, metrics, the repairer's attributes), the env's episode fields
+        (:data:`EPISODE_FIELDS`: step count, terminated, the cached mask and the last REPAIR's
+        state, ...) and ``np_random``'s state. What never changes in an episode (the compiled
+        task, the stochastic model, the plan's tables) is shared, not copied: about 0.1 ms on
+        the hard tier's five-robot plans (``benchmarks/snapshot.py``). A snapshot lives in
+        memory only (it is never pickled or written).
+
+        Returns:
+            EnvSnapshot: an opaque, immutable object; restore it any number of times.
+        """
+        ex = self._running
+        return EnvSnapshot(ex, ex.snapshot(), tuple(
+            (k, getattr(self, k)) for k in EPISODE_FIELDS if hasattr(self, k)))
+
+    def restore(self, snapshot: "EnvSnapshot") -> None:
+        """Puts the env back in the state of ``snapshot`` (from :meth:`snapshot` of this env,
+        in this episode or an earlier one); the snapshot is not changed."""
+        snapshot.executor.restore(snapshot.state)
+        self.executor = snapshot.executor
+        for k, v in snapshot.fields:
+            setattr(self, k, v)
+
+    def reseed(self, seed: Union[int, np.random.SeedSequence], hidden: bool = True,
+               keyed: bool = False) -> None:
+        """Reseeds ``np_random`` (the world's generator) in place, for a simulated future
+        from a :meth:`snapshot`: restoring one snapshot and reseeding with the same seeds for
+        every candidate action gives them common random numbers.
+
+        Args:
+            seed: the generator's new seed.
+            hidden: also redraw, from the new seed, what the agent cannot know (the running
+                actions' ends and failures, the facts it does not observe now, from its
+                belief, and the next exogenous event: :meth:`Executor.redraw_hidden
+                <planexec_env.sim.executor.Executor.redraw_hidden>`); False keeps the true
+                world's draws already made (a clairvoyant simulation).
+            keyed: also draw each action start's duration and failure from a generator of
+                its own, keyed by the seed, the action and its starts so far
+                (:meth:`World.key_draws <planexec_env.sim.world.World.key_draws>`): one seed
+                then gives an action the same duration and outcome in every candidate's
+                future, whenever it starts. :meth:`restore` ends it (the snapshot's world
+                draws from ``np_random``).
+        """
+        ex = self._running
+        rng = ex.rng
+        sequence = seed if isinstance(seed, np.random.SeedSequence) else \
+            np.random.SeedSequence(seed)
+        rng.bit_generator.state = type(rng.bit_generator)(sequence).state
+        if keyed:
+            ex.world.key_draws(tuple(sequence.generate_state(4).tolist()))
+        if hidden:
+            ex.redraw_hidden()
+            self._mask_key = None  # WAIT's validity reads the world's next event time
+
+    def advance(self, action, strong_proof: bool = True) -> Tuple[float, bool, bool]:
+        """:meth:`step` without building the observation and the info, for rollouts and
+        evaluation: the same transition, reward and episode end (read :meth:`observe`,
+        :meth:`step_info` or :attr:`executor` afterwards when needed).
+
+        Args:
+            action: as :meth:`step`'s (a value outside the action space raises ValueError).
+            strong_proof: False: the goal-lost proof's cheap test alone (see
+                :meth:`end_step`), for simulated futures: a lost goal may end the episode a
+                step later than :meth:`step` would.
+
+        Returns:
+            tuple[float, bool, bool]: reward, terminated, truncated.
+        """
+        if self.executor is None:
+            raise RuntimeError("call reset() before advance()")
+        if not (type(action) is int and 0 <= action < self.max_nodes + 2):  # the fast path
+            action = checked_action(action, cast(spaces.Discrete, self.action_space))
+        if self._terminated:
+            self._last_invalid = True
+            return 0.0, True, False
+        before = self.begin_step()
+        reward = self.apply(action)
+        return self.end_step(before, reward, strong_proof)
+
+    @property
+    def step_count(self) -> int:
+        """Steps taken in the current episode (0 before the first)."""
+        return int(getattr(self, "_steps", 0))
+
     # --- helpers --------------------------------------------------------------------------
 
     def timings(self) -> Dict[str, float]:
@@ -860,6 +952,26 @@ class DispatchEnv(gym.Env):
 
     def _goals_achieved(self) -> int:
         return (self._running.world.props & self.task.goal_pos_bits).bit_count()
+
+
+_NEEDED: Dict[Tuple[str, Tuple[int, ...]], int] = {}
+
+
+def _needed_bits(task: Task, goals: Sequence[int]) -> int:
+    """The conditions (a bitset) of every action of ``task`` that adds one of ``goals``;
+    memoised per task and goals (simulated futures meet the same lost goals again)."""
+    key = (task.content_hash, tuple(goals))
+    needed = _NEEDED.get(key)
+    if needed is None:
+        needed = 0
+        for a in task.actions:
+            adds = a.start.add_bits | (a.end.add_bits if a.end is not None else 0)
+            if any(adds >> g & 1 for g in goals):
+                needed |= _conditions_bits(a)
+        if len(_NEEDED) > 4096:
+            _NEEDED.clear()
+        _NEEDED[key] = needed
+    return needed
 
 
 def _conditions_bits(action) -> int:
@@ -911,6 +1023,28 @@ def flat_observation(keys: Sequence[str], obs: dict) -> np.ndarray:
 def _plan_of(result: PlannerResult) -> TimeTriggeredPlan:
     """The plan of a solved result (``DispatchEnv._initial_plan`` raises on the others)."""
     return cast(TimeTriggeredPlan, result.plan)
+
+
+#: DispatchEnv's attributes that belong to an episode (set by reset and changed by steps),
+#: kept by :meth:`DispatchEnv.snapshot` (each is replaced, never changed in place, so a
+#: snapshot shares its value); gymnasium's ``_np_random`` is the executor's generator, whose
+#: state the executor's snapshot keeps. tests/test_snapshot.py checks that no other attribute
+#: changes in an episode.
+EPISODE_FIELDS = ("task_name", "task", "_owners", "_schema_ids", "_deadline_times",
+                  "_events_seen", "_exogenous_adds", "_steps", "_goal_count", "_failures_seen",
+                  "_failure_reason", "_planner_limited", "_terminated", "_last_invalid",
+                  "_mask_key", "_mask_value", "_repaired_key", "_np_random", "_np_random_seed")
+
+
+@dataclass(frozen=True)
+class EnvSnapshot:
+    """A :class:`DispatchEnv`'s state at one instant (:meth:`DispatchEnv.snapshot`): the
+    episode's executor, its state, and the env's episode fields. Opaque and never changed;
+    in memory only."""
+
+    executor: Executor
+    state: ExecutorSnapshot
+    fields: Tuple[Tuple[str, Any], ...]
 
 
 class PDDLDispatchEnv(DispatchEnv):

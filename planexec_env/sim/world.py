@@ -24,8 +24,9 @@ Semantics:
 from __future__ import annotations
 
 import math
+import random
 from dataclasses import dataclass
-from typing import Dict, List, NamedTuple, Optional
+from typing import Dict, List, NamedTuple, Optional, Tuple, cast
 
 import numpy as np
 
@@ -43,6 +44,41 @@ class Running:
     undo_add: int = 0      # facts the start deleted (restored on failure)
     undo_delete: int = 0   # facts the start added (removed on failure)
     redirect: Optional[tuple] = None  # (add_bits, delete_bits) replacing the end (bail-out)
+    nominal: float = 0.0   # its nominal duration (the duration model's multiplier scales it)
+
+
+def _copy_running(r: Running) -> Running:
+    return Running(r.action, r.start_time, r.end_time, r.will_fail, r.undo_add, r.undo_delete,
+                   r.redirect, r.nominal)
+
+
+@dataclass(frozen=True, slots=True)
+class WorldState:
+    """What :meth:`World.snapshot` keeps: the true facts and fluents, the clock, the running
+    actions (copies), the TILs and how many have happened, and the next exogenous event drawn.
+    Opaque: pass it to :meth:`World.restore`."""
+
+    props: int
+    values: np.ndarray
+    time: float
+    running: Tuple[Running, ...]
+    tils: Tuple[TimedLiteral, ...]
+    til: int
+    next_exogenous: Optional[tuple]
+    keyed: Optional[Tuple[int, ...]] = None
+    starts: Tuple[Tuple[int, int], ...] = ()
+    arrivals: Tuple[Tuple[int, Tuple[float, int]], ...] = ()
+    key_time: float = 0.0
+
+
+class KeyedDraws(random.Random):
+    """The draws of one keyed action start (:meth:`World.key_draws`), with the
+    ``numpy.random.Generator`` methods the duration and failure models call. Seeded by the
+    hash of a tuple of ints (deterministic in every process: only str and bytes hashes are
+    salted), it costs a few microseconds, where a keyed numpy generator costs about 40."""
+
+    def normal(self, loc: float = 0.0, scale: float = 1.0) -> float:
+        return self.gauss(loc, scale)
 
 
 class WorldEvent(NamedTuple):
@@ -76,6 +112,12 @@ class World:
         self._til = 0
         self._inv = [(bitset(a.inv_pos), bitset(a.inv_neg)) for a in task.actions]
         self._next_exogenous: Optional[tuple] = None
+        #: keyed draws (:meth:`key_draws`): the key, and the starts of each action so far
+        self._keyed: Optional[Tuple[int, ...]] = None
+        self._starts: Dict[int, int] = {}
+        self._arrivals: Dict[int, Tuple[float, int]] = {}  # event -> (next arrival, index)
+        self._key_time = 0.0
+        self._event_index = {id(e): i for i, e in enumerate(model.events)}
         self._resample_exogenous()
 
     # --- queries ------------------------------------------------------------------------------
@@ -116,6 +158,100 @@ class World:
         """``(time, prop, value)`` of the TILs still to happen (absolute times)."""
         return [(t.time, t.prop, t.value) for t in self.tils[self._til:]]
 
+    # --- snapshots ----------------------------------------------------------------------------
+
+    def snapshot(self) -> WorldState:
+        """The world's state, copied (the task, model and generator are not part of it: the
+        generator's state is the executor's to keep)."""
+        return WorldState(self.props, self.values.copy(), self.time,
+                          tuple(_copy_running(r) for r in self.running.values()),
+                          tuple(self.tils), self._til, self._next_exogenous, self._keyed,
+                          tuple(self._starts.items()), tuple(self._arrivals.items()),
+                          self._key_time)
+
+    def restore(self, state: WorldState) -> None:
+        """Puts the world back in ``state`` (copied again: the snapshot stays as it was)."""
+        self.props = state.props
+        self.values = state.values.copy()
+        self.time = state.time
+        self.running = {r.action: _copy_running(r) for r in state.running}
+        self.tils = list(state.tils)
+        self._til = state.til
+        self._next_exogenous = state.next_exogenous
+        self._keyed = state.keyed
+        self._starts = dict(state.starts)
+        self._arrivals = dict(state.arrivals)
+        self._key_time = state.key_time
+
+    def key_draws(self, key: Optional[Tuple[int, ...]]) -> None:
+        """Keyed draws from now on (None: back to ``rng``'s sequence), for simulated futures
+        that share their randomness across candidate actions (common random numbers).
+
+        Each action start draws its duration and failure from a generator of its own,
+        seeded by ``(key, action, how many times it started before)``; each ground exogenous
+        event fires at the arrivals of a Poisson process of its rate, keyed by ``(key,
+        event)``, that fall while it is enabled (thinning: the same law as the competing
+        clocks of :meth:`_resample_exogenous`, by memorylessness). Two futures with one key
+        thus give an action the same duration and outcome whenever and in whatever order
+        it starts, and a machine the same spontaneous switches, whatever was dispatched."""
+        self._keyed = None if key is None else tuple(int(k) for k in key)
+        self._starts = {}
+        self._arrivals = {}
+        self._key_time = self.time
+        if self._keyed is not None:
+            self._resample_exogenous()
+
+    def _draws(self, a: int):
+        """The generator of action ``a``'s start: ``rng``, or its keyed one."""
+        if self._keyed is None:
+            return self.rng
+        count = self._starts.get(a, 0)
+        self._starts[a] = count + 1
+        return KeyedDraws(hash((*self._keyed, 0, a, count)))
+
+    def _keyed_exogenous(self, enabled) -> tuple:
+        """The next exogenous event under keyed draws: the first arrival after now of an
+        enabled event's own Poisson process (arrivals up to now, fired or fallen while the
+        event was disabled, are passed)."""
+        keyed, now = cast(Tuple[int, ...], self._keyed), self.time
+        best: Optional[tuple] = None
+        for e in enabled:
+            i = self._event_index[id(e)]
+            t, n = self._arrivals.get(i, (self._key_time, 0))
+            while t <= now:
+                t += KeyedDraws(hash((*keyed, 1, i, n))).expovariate(e.rate)
+                n += 1
+            self._arrivals[i] = (t, n)
+            if best is None or t < best[0]:
+                best = (t, e)
+        return cast(tuple, best)
+
+    def redraw_hidden(self, believed_true: int, unobserved: int) -> None:
+        """Draws anew, from ``self.rng``, what an agent cannot know about the world: when each
+        running action ends (its duration given that it has not ended yet) and whether it will
+        fail, the facts in ``unobserved`` (true where ``believed_true`` draws them true: the
+        caller samples them from its belief), and the next exogenous event (exact, the events
+        being memoryless). A simulated future from a snapshot then does not read the true
+        future; bail-outs (a redirected end) keep their set end.
+
+        Args:
+            believed_true: a bitset: the facts of ``unobserved`` to make true.
+            unobserved: a bitset: the facts the agent does not observe now.
+        """
+        if unobserved:
+            self.props = (self.props & ~unobserved) | (believed_true & unobserved)
+        rng = self.rng
+        for a in sorted(self.running):
+            r = self.running[a]
+            if r.redirect is not None:
+                continue
+            spec, nominal = self.model.actions[a], r.nominal
+            elapsed = self.time - r.start_time
+            factor = spec.duration.sample_above(rng, elapsed / nominal if nominal > 0 else 0.0)
+            r.end_time = max(self.time, r.start_time + nominal * factor)
+            r.will_fail = bool(rng.random() < spec.failure_probability)
+        self._resample_exogenous()
+
     # --- transitions --------------------------------------------------------------------------
 
     def start(self, a: int) -> List[WorldEvent]:
@@ -135,12 +271,13 @@ class World:
         events = [WorldEvent(self.time, "start", a)]
         if action.durative:
             spec = self.model.actions[a]
-            duration = nominal * spec.duration.sample(self.rng)
-            will_fail = bool(self.rng.random() < spec.failure_probability)
+            rng = self._draws(a)
+            duration = nominal * spec.duration.sample(rng)
+            will_fail = bool(rng.random() < spec.failure_probability)
             self.running[a] = Running(a, self.time, self.time + duration, will_fail, undo_add,
-                                      undo_delete)
+                                      undo_delete, nominal=nominal)
         else:
-            if self.rng.random() < self.model.actions[a].failure_probability:
+            if self._draws(a).random() < self.model.actions[a].failure_probability:
                 events.append(WorldEvent(self.time, "failure", a, reason="action failed"))
         events += self._check_invariants()
         self._resample_exogenous()
@@ -272,6 +409,9 @@ class World:
         enabled, total = self.model.enabled_events(self.props)
         if total <= 0:
             self._next_exogenous = None
+            return
+        if self._keyed is not None:
+            self._next_exogenous = self._keyed_exogenous(enabled)
             return
         wait = float(self.rng.exponential(1.0 / total))
         pick = float(self.rng.random()) * total
