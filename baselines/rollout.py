@@ -3,20 +3,29 @@
 Not in any of the papers. At each decision it tries every valid action (the dispatchable
 nodes, WAIT, and REPAIR where its ``repair`` rule offers it) from a snapshot of the env
 (:meth:`~planexec_env.envs.dispatch.DispatchEnv.snapshot`): for each, K simulated futures,
-the action and then the base policy (RO with a small search bound, or greedy) to the end of
-the episode or for H steps, stepped with :meth:`~planexec_env.envs.dispatch.DispatchEnv.advance`
+the action and then the base policy (by default greedy that asks for a REPAIR only when
+nothing else is valid; RO with a small search bound, or the greedy floor) to the end of the
+episode or for H steps, stepped with :meth:`~planexec_env.envs.dispatch.DispatchEnv.advance`
 (no observations). Every candidate meets the same K futures (common random numbers: the
 env's generator is reseeded with the same K seeds), and each future redraws what the agent
 cannot know (when and whether the running actions end or fail, the facts it does not observe,
 the next exogenous event: :meth:`~planexec_env.envs.dispatch.DispatchEnv.reseed`), so the
 simulations never read the true world's future; with ``keyed`` (the default) each action
 start's duration and failure come from a generator keyed by the future, the action and its
-starts so far, so that an action lasts as long under every candidate. The best candidate by
+starts so far, and each exogenous event from a Poisson process of its own, so that an action
+lasts as long and a machine switches alike under every candidate
+(:meth:`~planexec_env.sim.world.World.key_draws`). The best candidate by
 success rate, then mean GAT of the successful futures, then the goal facts achieved, is
 dispatched; ties go to the base policy's own action, so that the rollout deviates from its
 base only for a strictly better estimate. Its effort is bounded by rollouts and steps
 (K x candidates x H), never by the clock; after the search the env is restored exactly, so
-the episode goes on as if nothing was simulated.
+the episode goes on as if nothing was simulated. Simulated REPAIRs stay on the repair
+planner's first effort level (:func:`simulation_repairer`).
+
+Defaults, by measurement on the hard tier's five-robot tasks (docs/benchmarks.md): K=4 futures
+to the episode's end with the lazy greedy base, REPAIR weighed when a trigger was raised since
+the last dispatch: decisions of p95 about 220 ms; RO as the base costs 2-8 ms per simulated
+step and cannot fit that budget.
 """
 
 from __future__ import annotations
@@ -149,8 +158,8 @@ class RolloutPolicy:
 
     name = "rollout"
 
-    def __init__(self, env, rollouts: int = 2, horizon: Optional[int] = 15,
-                 base: str = "greedy", base_expansions: int = 200, repair: str = "recent",
+    def __init__(self, env, rollouts: int = 4, horizon: Optional[int] = None,
+                 base: str = "greedy_lazy", base_expansions: int = 200, repair: str = "recent",
                  criterion: str = "gat", clairvoyant: bool = False, keyed: bool = True,
                  seed: int = 0):
         if base not in BASES:

@@ -205,6 +205,19 @@ class DispatchEnv(gym.Env):
     :meth:`loaded_tasks` gives the compiled tasks (its agents are a task's ``owner_type``
     objects).
 
+    ## Snapshots and simulated futures
+    :meth:`snapshot` returns the episode's state (executor, world, belief, plan, metrics,
+    ``np_random``'s state, the env's episode fields) as an opaque immutable object, in memory
+    only; :meth:`restore` puts the env back in it, after which the same actions give the same
+    observations, rewards, infos and random draws (about 0.03 ms each on the hard tier's
+    five-robot plans). :meth:`advance` is :meth:`step` without the observation and the info.
+    :meth:`reseed` reseeds the world for a simulated future: the same seeds for every
+    candidate action give them common random numbers (``keyed=True``: an action lasts as long
+    and fails alike whenever it starts), and by default it redraws what the agent cannot know
+    (the running actions' ends and failures, the facts it does not observe, the next
+    exogenous event), so that a search does not read the true future. The ``rollout``
+    baseline (:mod:`baselines.rollout`) is built on these.
+
     ## Arguments
     tasks: ``[(name, domain_file, problem_file)]`` to draw from; generator: ``seed -> (name,
     domain_file, problem_file)`` instead; stochastic: the TOML model (None: deterministic);

@@ -62,6 +62,9 @@ class DispatchParallelEnv(ParallelEnv):
     ## Episode End
     As :class:`DispatchEnv`, for all agents at once; agents are removed from ``agents`` when the
     episode ends. ``state()`` is the flattened shared observation, for centralised critics.
+    :meth:`snapshot` and :meth:`restore` keep and restore the whole state (that of
+    :meth:`DispatchEnv.snapshot`, the live agents and the nodes' owners): the same joint
+    actions then give the same trajectory.
 
     ## Arguments
     Those of :class:`DispatchEnv`; its ``owner_type`` (``"robot"`` by default) is the PDDL
