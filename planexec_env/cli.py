@@ -199,6 +199,22 @@ def _repair_tree(args) -> int:
                                time_limit=args.time_limit)
 
 
+def _add_episode_world_flags(parser: argparse.ArgumentParser) -> None:
+    """The flags that fix the world of ``eval``'s episodes, shared by ``eval`` and ``dataset``
+    (which records the same episodes): the stochastic model and the two planners."""
+    parser.add_argument("--stochastic", default="default", metavar="TOML",
+                        help="the world's stochastic model (default: the suite's "
+                             "stochastic.toml)")
+    parser.add_argument("--planner", choices=["portfolio", "best", "kairos", "lpg"],
+                        default="portfolio",
+                        help="the repair planner (default: LPG-td, then Kairos)")
+    parser.add_argument("--initial-planner",
+                        choices=["reference", "best", "portfolio", "kairos", "lpg"],
+                        default="reference",
+                        help="each task's initial plan: reference (the shipped suites' best "
+                             "known plans; best elsewhere) or a planner")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="planexec", description=(
         "Robust execution of PDDL2.1 temporal plans as RL environments."))
@@ -237,15 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--backend", choices=["local", "ray"], default="local")
     ev.add_argument("--address", help="Ray cluster address (default: a local Ray)")
     ev.add_argument("--out", default="results/paper", metavar="DIR")
-    ev.add_argument("--stochastic", default="default", metavar="TOML",
-                    help="the world's stochastic model (default: the domain's stochastic.toml)")
-    ev.add_argument("--planner", choices=["portfolio", "best", "kairos", "lpg"],
-                    default="portfolio", help="the repair planner (default: LPG-td, then Kairos)")
-    ev.add_argument("--initial-planner",
-                    choices=["reference", "best", "portfolio", "kairos", "lpg"],
-                    default="reference",
-                    help="each task's initial plan: reference (the shipped suites' best known "
-                         "plans; best elsewhere) or a planner")
+    _add_episode_world_flags(ev)
     ev.add_argument("--time-limit", type=_positive_float, default=30.0, metavar="S",
                     help="the planners' wall-clock safety net for the initial plan and every "
                          "replan (their answers are bounded by search effort; a call that "
@@ -280,13 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
                          "own, MINARI_DATASETS_PATH or ~/.minari/datasets)")
     ds.add_argument("--dataset-id", default=None, metavar="ID",
                     help="the Minari id (default planexec/delivery-SUITE/POLICY-v0)")
-    ds.add_argument("--stochastic", default="default", metavar="TOML",
-                    help="the world's stochastic model (default: the suite's)")
-    ds.add_argument("--planner", choices=["portfolio", "best", "kairos", "lpg"],
-                    default="portfolio", help="the repair planner")
-    ds.add_argument("--initial-planner",
-                    choices=["reference", "best", "portfolio", "kairos", "lpg"],
-                    default="reference", help="each task's initial plan (as eval's)")
+    _add_episode_world_flags(ds)
     ds.add_argument("--time-limit", type=_positive_float, default=30.0, metavar="S",
                     help="the planners' wall-clock safety net")
     ds.add_argument("--no-progress", action="store_true")
