@@ -88,13 +88,9 @@ def simulation_repairer(repairer):
     return quick
 
 
-class _ExecutorView:
-    """What today's base policies read from ``info["symbolic"]``: the executor."""
-
-    __slots__ = ("executor",)
-
-    def __init__(self, executor):
-        self.executor = executor
+#: what the base policies get as ``info``: they read the env's executor, not info, and in a
+#: simulated future (``advance``) no info is built
+_NO_INFO: dict = {}
 
 
 @dataclass(frozen=True)
@@ -203,11 +199,6 @@ class RolloutPolicy:
         self.simulated_steps = self.simulated_repairs = self.decisions = 0
         self.simulated_repair_seconds = 0.0
 
-    def _base_info(self) -> dict:
-        """The info the base policies read today (their triggers and the executor)."""
-        ex = self.env.executor
-        return {"triggers": sorted(ex.triggers), "symbolic": _ExecutorView(ex)}
-
     def candidates(self, base_action: int) -> List[int]:
         """The actions to simulate, the base policy's first: the dispatchable nodes, WAIT
         when valid, REPAIR when valid and the ``repair`` rule offers it."""
@@ -238,7 +229,7 @@ class RolloutPolicy:
 
     def act(self, obs=None, info=None) -> int:
         env = self.env
-        base_action = int(self.base.act(obs, self._base_info()))
+        base_action = int(self.base.act(obs, _NO_INFO))
         candidates = self.candidates(base_action)
         self.decisions += 1
         if len(candidates) == 1 or self.horizon == 0:
@@ -291,7 +282,7 @@ class RolloutPolicy:
         simulator = self._simulator
         horizon = self.horizon
         while not (terminated or truncated) and (horizon is None or steps < horizon):
-            reward, terminated, truncated = env.advance(simulator.act(None, self._base_info()),
+            reward, terminated, truncated = env.advance(simulator.act(None, _NO_INFO),
                                                         strong_proof=False)
             total += reward
             steps += 1
