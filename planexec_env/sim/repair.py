@@ -302,24 +302,18 @@ class ReplanRepairer(PlannerRepairer):
         return self._sequence_plan(request, text, actions, "patch",
                                    "the rest of the plan, patched", began)
 
-    def prove_unreachable(self, request: RepairRequest) -> Optional[RepairResult]:
-        """A failed repair when temporal relaxed reachability
-        (:func:`~planexec_env.task.reachability.unreachable_goals`) proves that no plan reaches
-        the goal from the current state, deadlines kept; else None."""
+    def proof(self, request: RepairRequest) -> Optional[PlannerResult]:
+        """An UNSOLVABLE planner result (planner ``"reachability"``) when temporal relaxed
+        reachability (:func:`~planexec_env.task.reachability.unreachable_goals`) proves that
+        no plan reaches the goal from the current state, deadlines kept; else None. The
+        failed repair then says "no plan exists: <the proof>" (:meth:`failure`)."""
         began = time.perf_counter()
         why = unreachable_goals(request.task, request.props, request.values,
                                 request.relative_tils())
         if why is None:
             return None
-        elapsed = time.perf_counter() - began
-        return RepairResult(None, f"no plan exists: {why}", elapsed, PlannerResult(
-            PlanStatus.UNSOLVABLE, None, "reachability", elapsed, reason=why,
-            clock_limited=False))
-
-    def proof(self, request: RepairRequest) -> Optional[PlannerResult]:
-        """:meth:`prove_unreachable`'s proof as an UNSOLVABLE planner result, else None."""
-        proved = self.prove_unreachable(request)
-        return None if proved is None else proved.planner_result
+        return PlannerResult(PlanStatus.UNSOLVABLE, None, "reachability",
+                             time.perf_counter() - began, reason=why, clock_limited=False)
 
     def _sequence_plan(self, request: RepairRequest, text: str, actions: Sequence[int],
                        source: str, reason: str, began: Optional[float] = None
